@@ -1,0 +1,76 @@
+"""Common parts of the case types (nondimensional: lengths in Ly)."""
+from __future__ import annotations
+
+import numpy as np
+from dolfinx import fem, mesh
+
+
+class Setup:
+    """Geometry, boundary conditions and probes of one case type.
+
+    Coordinates are nondimensional (x/Ly, y/Ly); the sample is [0, Lx/Ly] × [0, 1].
+    """
+    plane_stress = False
+    electric = True
+
+    def __init__(self, case):
+        self.case = case
+        self.lx = case.geometry["aspect_ratio"]
+        self.ly = 1.0
+
+    # -- geometry -------------------------------------------------------
+    def mesh(self, comm):
+        g = self.case.geometry
+        cell = mesh.CellType.quadrilateral if g["cell"] == "quadrilateral" else mesh.CellType.triangle
+        return mesh.create_rectangle(comm, [np.array([0.0, 0.0]), np.array([self.lx, self.ly])],
+                                     [g["nx"], g["ny"]], cell)
+
+    # -- loading --------------------------------------------------------
+    def load_value(self, t):
+        """Prescribed load at time t [s]: normalized potential φ̃ or stretch."""
+        ld = self.case.loading
+        if self.electric:
+            return ld["rate"] * t
+        return 1.0 + ld["strain_rate"] * t
+
+    def probe_points(self):
+        """Probe name → nondimensional point; λ1 at (Lx/2, Ly/2), θ at (Lx/2, 3Ly/4)."""
+        return {"lambda1": (0.5 * self.lx, 0.5 * self.ly), "theta": (0.5 * self.lx, 0.75 * self.ly)}
+
+    # -- helpers for subclasses ----------------------------------------
+    @staticmethod
+    def facets(msh, marker):
+        fdim = msh.topology.dim - 1
+        return mesh.locate_entities_boundary(msh, fdim, marker)
+
+    @staticmethod
+    def dofs_on(W_sub, msh, marker, boundary=True):
+        """Dofs of a (sub)space on the facets (or entities) where marker holds."""
+        fdim = msh.topology.dim - 1
+        if boundary:
+            ents = mesh.locate_entities_boundary(msh, fdim, marker)
+            return fem.locate_dofs_topological(W_sub, fdim, ents)
+        msh.topology.create_connectivity(fdim, msh.topology.dim)
+        ents = mesh.locate_entities(msh, fdim, marker)
+        return fem.locate_dofs_topological(W_sub, fdim, ents)
+
+    @staticmethod
+    def vertex_dofs(W_sub, msh, marker):
+        verts = mesh.locate_entities(msh, 0, marker)
+        return fem.locate_dofs_topological(W_sub, 0, verts)
+
+    def boundary_conditions(self, W, msh, load):
+        """Dirichlet conditions; `load` is the Constant holding the current load value."""
+        raise NotImplementedError
+
+    def extra_history(self, solver):
+        """Case-specific values recorded at every step (name → value or array)."""
+        return {}
+
+    def history_variables(self):
+        """Units and long names of `extra_history` scalars: name → (units, long_name)."""
+        return {}
+
+    def history_profiles(self):
+        """Array-valued history: name → (coord, coord values, units, long_name, coord units)."""
+        return {}

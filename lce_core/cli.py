@@ -1,0 +1,80 @@
+"""Command line: `lce run CASE.yaml --out DIR`, `lce show CASE.yaml`, `lce plot DIR ...`."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+import yaml
+
+
+def _parse_set(items):
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise SystemExit(f"lce: --set takes section.key=value, got {item!r}")
+        key, value = item.split("=", 1)
+        out[key] = yaml.safe_load(value)
+    return out
+
+
+def cmd_run(args):
+    import dolfinx_solver  # noqa: F401  (must precede dolfinx/petsc4py)
+    from mpi4py import MPI
+
+    from .parameters import ParameterError, load_case
+    from .runner import EXIT_BAD_INPUT, run_case
+    try:
+        case = load_case(args.case, _parse_set(args.set))
+    except ParameterError as exc:
+        if MPI.COMM_WORLD.rank == 0:
+            print(f"lce: invalid case {args.case}: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    fields = False if args.no_fields else None
+    code, _ = run_case(case, args.out, write_fields=fields)
+    return code
+
+
+def cmd_show(args):
+    from .parameters import ParameterError, load_case
+    try:
+        case = load_case(args.case, _parse_set(args.set))
+    except ParameterError as exc:
+        print(f"lce: invalid case {args.case}: {exc}", file=sys.stderr)
+        return 2
+    for k, v in case.flat().items():
+        print(f"{k:32s} {v}")
+    print(f"{'duration [s]':32s} {case.duration}")
+    print(f"{'potential scale [V]':32s} {case.scales.potential}")
+    return 0
+
+
+def cmd_plot(args):
+    from .plotting import plot_histories
+    plot_histories(args.dirs, args.out, labels=args.label)
+    return 0
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="lce", description="Electro-viscoelastic nematic LCE simulations")
+    sub = ap.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="run one case file")
+    r.add_argument("case")
+    r.add_argument("--out", required=True, help="output directory")
+    r.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a case value")
+    r.add_argument("--no-fields", action="store_true", help="skip the VTX field output")
+    r.set_defaults(func=cmd_run)
+    s = sub.add_parser("show", help="print the resolved parameters of a case file")
+    s.add_argument("case")
+    s.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE")
+    s.set_defaults(func=cmd_show)
+    p = sub.add_parser("plot", help="voltage against λ1 and θ for run directories")
+    p.add_argument("dirs", nargs="+")
+    p.add_argument("--out", required=True, help="figure path (.png or .pdf)")
+    p.add_argument("--label", action="append")
+    p.set_defaults(func=cmd_plot)
+    args = ap.parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,66 @@
+"""Kinematics of the plane LCE model (Section 2, Appendix D).
+
+All tensors are 3x3 so that plane strain (F33 = 1) and plane stress (F33 an
+unknown) share one implementation of the constitutive law.
+"""
+import ufl
+
+
+def deformation_gradient(grad_u, F33=None):
+    """F = I + Grad u (eq 1) embedded in 3D; F33 = 1 in plane strain."""
+    F33 = 1.0 if F33 is None else F33
+    return ufl.as_matrix([[1.0 + grad_u[0, 0], grad_u[0, 1], 0.0],
+                          [grad_u[1, 0], 1.0 + grad_u[1, 1], 0.0],
+                          [0.0, 0.0, F33]])
+
+
+def from_components(g):
+    """3x3 F from the component vector g = (F11, F12, F21, F22, F33, ...)."""
+    return ufl.as_matrix([[g[0], g[1], 0.0], [g[2], g[3], 0.0], [0.0, 0.0, g[4]]])
+
+
+def viscous_from_components(fv):
+    """Fv(i) = [[a, b, 0], [c, d, 0], [0, 0, e]]: plane flow keeps this block form."""
+    return ufl.as_matrix([[fv[0], fv[1], 0.0], [fv[2], fv[3], 0.0], [0.0, 0.0, fv[4]]])
+
+
+# Index pairs of the in-plane block plus (3,3): the five independent entries of F, Fv.
+COMPONENTS = ((0, 0), (0, 1), (1, 0), (1, 1), (2, 2))
+
+
+def components(T):
+    """The five entries of a block-structured 3x3 tensor as a vector."""
+    return ufl.as_vector([T[i, j] for i, j in COMPONENTS])
+
+
+def isochoric(F):
+    """Flory split F = J^(1/3) F̄ (eq 2): returns F̄ = J^(-1/3) F."""
+    return ufl.det(F) ** (-1.0 / 3.0) * F
+
+
+def director(theta):
+    """n = (cos θ, sin θ, 0) (D.1)."""
+    return ufl.as_vector([ufl.cos(theta), ufl.sin(theta), 0.0])
+
+
+def rotated_director(theta):
+    """U n = ∂n/∂θ with U the dual of e3 (D.1, D.2)."""
+    return ufl.as_vector([-ufl.sin(theta), ufl.cos(theta), 0.0])
+
+
+def gradient3(v2):
+    """A 2D gradient vector embedded in 3D (no out-of-plane variation)."""
+    return ufl.as_vector([v2[0], v2[1], 0.0])
+
+
+def shape_tensor_inverse(n, r):
+    """l^{-1}/r_⊥^{-1} = I + (1/r - 1) n⊗n (eq 62).
+
+    r_⊥ cancels in K̄ = l^{-1} F̄ l0 F̄^T, so the scaled tensors are enough.
+    """
+    return ufl.Identity(3) + (1.0 / r - 1.0) * ufl.outer(n, n)
+
+
+def shape_tensor(n0, r):
+    """l0/r_⊥ = I + (r - 1) n0⊗n0 (eq 62)."""
+    return ufl.Identity(3) + (r - 1.0) * ufl.outer(n0, n0)

@@ -1,0 +1,31 @@
+"""Nondimensional material constants as `fem.Constant`s.
+
+Every physical parameter is a Constant so that one compiled kernel serves a
+whole sweep; values are scaled by `Scales` (stress μ0, length Ly, potential
+Ly sqrt(μ0/ε_a), time 1 s) so the discrete system is O(1).
+"""
+import math
+
+from dolfinx import fem
+
+from .parameters import EPS0, Case
+
+
+class MaterialConstants:
+    def __init__(self, msh, case: Case):
+        m, s = case.material, case.scales
+        mu0 = m["mu0"]
+        c = lambda v: fem.Constant(msh, float(v))  # noqa: E731
+        self.mua_ratio = c(m["mu_a"] / mu0)
+        self.r = c(m["r"])
+        self.a0, self.ap, self.m = c(m["a0"]), c(m["ap"]), c(m["m"])
+        self.theta0 = c(math.radians(m["theta0"]))
+        self.K = c(m["bulk_ratio"])
+        self.k1, self.k2 = c(m["k1"] / mu0), c(m["k2"])
+        self.KF = c(m["frank"] / (mu0 * s.length**2))
+        eps_scale = s.permittivity
+        self.eps_perp = c(m["eps_perp"] * EPS0 / eps_scale)
+        self.eps_par = c(m["eps_par"] * EPS0 / eps_scale)
+        self.rho = c(m["density"] * s.length**2 / (mu0 * s.time**2))
+        self.eta0 = c(m["eta0"] / (mu0 * s.time))
+        self.branches = [(b["mu"] / mu0, b["tau"] / s.time) for b in m["branches"]]

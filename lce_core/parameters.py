@@ -1,0 +1,304 @@
+"""Case parameters: presets, validation, units and the nondimensional scales.
+
+A case file (YAML) names a `case` type and a `preset` and overrides any value.
+Every value is checked here; a bad one raises `ParameterError` naming the field
+and what is allowed, before any compilation starts.
+"""
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+EPS0 = 8.85e-12  # F/m, as used in the paper (Appendix B)
+
+CASE_TYPES = ("freedericksz", "bending", "buckling", "uniaxial")
+PRESETS = ("published", "paper")
+
+
+class ParameterError(ValueError):
+    """An input value is missing, unknown or out of range."""
+
+
+# name: (unit, description, kind, lower bound (inclusive) or None)
+MATERIAL_FIELDS = {
+    "mu0": ("Pa", "equilibrium shear modulus μ0^EQ (eq 57)", float, 0.0),
+    "mu_a": ("Pa", "semi-soft coefficient μ_a^EQ (eq 57)", float, 0.0),
+    "bulk_ratio": ("1", "K / μ0 for the penalty constraint (E.4)", float, 1.0),
+    "k1": ("Pa", "anisotropic stiffness k1 (eq 60)", float, 0.0),
+    "k2": ("1", "anisotropic exponent k2 (eq 60)", float, 0.0),
+    "r": ("1", "nematic step-length anisotropy r (eq 62)", float, 1e-6),
+    "theta0": ("deg", "initial director angle from the x axis", float, None),
+    "frank": ("N", "Frank constant K_F (eq 67)", float, 0.0),
+    "a0": ("1", "semi-soft amplitude a0 (eq 64)", float, 0.0),
+    "ap": ("1", "permanent semi-soft part a_p (eq 64)", float, 0.0),
+    "m": ("1", "semi-soft decay m (eq 64)", float, 0.0),
+    "eps_perp": ("1", "relative permittivity across n, ε_a/ε0 (B.3)", float, 1e-12),
+    "eps_par": ("1", "relative permittivity along n, ε_c/ε0 (B.3)", float, 1e-12),
+    "eta0": ("Pa s", "Kelvin-Voigt viscosity η0 (eq 53)", float, 0.0),
+    "density": ("kg/m^3", "mass density ρ_R (E.1)", float, 0.0),
+    "branches": ("", "Maxwell branches: list of {mu [Pa], tau [s]} (eqs 59, 75)", list, None),
+}
+BRANCH_FIELDS = {"mu": ("Pa", "branch shear modulus μ_(i)^NEQ", float, 0.0),
+                 "tau": ("s", "relaxation time τ_(i) = η_(i)/μ_(i)", float, 1e-300)}
+GEOMETRY_FIELDS = {
+    "Lx": ("m", "sample length", float, 1e-300),
+    "aspect_ratio": ("1", "Lx / Ly", float, 1e-6),
+    "nx": ("1", "cells along x", int, 1),
+    "ny": ("1", "cells along y", int, 1),
+    "cell": ("", "quadrilateral or triangle", str, ("quadrilateral", "triangle")),
+    "electrode_height": ("1", "embedded electrode height y_e / Ly", float, 0.0),
+}
+LOADING_FIELDS = {
+    "rate": ("1/s", "normalized potential ramp rate dφ̃/dt", float, 1e-300),
+    "phi_max": ("V", "final potential of the top electrode", float, 0.0),
+    "strain_rate": ("1/s", "engineering strain rate (uniaxial)", float, 1e-300),
+    "stretch_max": ("1", "final stretch (uniaxial)", float, 1.0),
+    "steps": ("1", "number of equal load steps", int, 1),
+}
+NUMERICS_FIELDS = {
+    "u_degree": ("1", "displacement degree (pressure, θ, φ: degree 1)", int, 2),
+    "quadrature_degree": ("1", "quadrature degree of all integrals", int, 1),
+    "inertia": ("", "carry ρ·a (Newmark) through instabilities", bool, None),
+    "newmark_gamma": ("1", "Newmark γ", float, 0.0),
+    "newmark_beta": ("1", "Newmark β", float, 1e-12),
+    "newton_rtol": ("1", "Newton residual tolerance relative to its first value", float, 0.0),
+    "newton_atol": ("1", "Newton residual tolerance, nondimensional", float, 0.0),
+    "newton_max_it": ("1", "Newton iterations before a step is cut", int, 1),
+    "max_cuts": ("1", "step halvings before the run is declared diverged", int, 0),
+    "grow_after": ("1", "easy steps (≤ 4 iterations) before the step doubles back", int, 1),
+    "jit_opt": ("", "gcc optimisation for JIT kernels", str, ("-O0", "-O1", "-O2", "-O3")),
+}
+OUTPUT_FIELDS = {
+    "fields": ("", "write VTX fields for ParaView", bool, None),
+    "field_every": ("1", "write fields every N steps", int, 1),
+    "midline_points": ("1", "sample points of the mid-line deflection", int, 2),
+}
+SECTIONS = {"material": MATERIAL_FIELDS, "geometry": GEOMETRY_FIELDS,
+            "loading": LOADING_FIELDS, "numerics": NUMERICS_FIELDS, "output": OUTPUT_FIELDS}
+
+_NUMERICS = {"u_degree": 2, "quadrature_degree": 4, "inertia": True, "newmark_gamma": 0.5,
+             "newmark_beta": 0.25, "newton_rtol": 1e-9, "newton_atol": 1e-11,
+             "newton_max_it": 12, "max_cuts": 8, "grow_after": 3, "jit_opt": "-O1"}
+_OUTPUT = {"fields": True, "field_every": 10, "midline_points": 101}
+
+_MU0 = 0.7e6
+_TABLE1 = {"mu0": _MU0, "bulk_ratio": 1000.0, "k1": 0.44e6, "k2": 0.1, "r": 1.5,
+           "theta0": 5.0, "frank": 1e-11, "a0": 0.075, "ap": 0.0, "m": 0.3,
+           "eps_perp": 7.0, "eps_par": 18.5, "eta0": 0.0, "density": 1100.0}
+_TAU = [0.2, 1.0, 6.0, 42.0, 336.0, 2500.0]
+_PAPER_BRANCHES = [{"mu": f * _MU0, "tau": t}
+                   for f, t in zip([7.206, 4.164, 2.288, 1.047, 0.648, 0.409], _TAU)]
+# Moduli of the published scripts (MPa): Table 2 times μ0 = 0.7 MPa, first five branches.
+_PUBLISHED_BRANCHES = [{"mu": v * 1e6, "tau": t}
+                       for v, t in zip([5.044, 2.915, 1.601, 0.7327, 0.4539], _TAU)]
+
+_ELECTRIC_GEOMETRY = {"Lx": 0.34e-3, "aspect_ratio": 10.0, "nx": 10, "ny": 4,
+                      "cell": "quadrilateral", "electrode_height": 0.5}
+_ELECTRIC_LOADING = {"rate": 1.0, "phi_max": 12e3, "steps": 200}
+_UNIAXIAL_GEOMETRY = {"Lx": 15e-3, "aspect_ratio": 5.0, "nx": 20, "ny": 4,
+                      "cell": "quadrilateral", "electrode_height": 0.5}
+_UNIAXIAL_LOADING = {"strain_rate": 0.01, "stretch_max": 2.5, "steps": 150}
+
+
+def _preset(preset: str, case: str) -> dict:
+    """Base values of a case type under a preset.
+
+    `paper` is Tables 1-2 (six branches). Quantities the tables do not state
+    (μ_a, η0, inertia) take the published scripts' values and are flagged in
+    the provenance of every output. `published` is the published scripts.
+    """
+    mat = dict(_TABLE1)
+    mat["mu_a"] = _MU0 / 7.0
+    mat["branches"] = copy.deepcopy(_PAPER_BRANCHES if preset == "paper" else _PUBLISHED_BRANCHES)
+    geo, load = dict(_ELECTRIC_GEOMETRY), dict(_ELECTRIC_LOADING)
+    num = dict(_NUMERICS)
+    if case in ("bending", "buckling") and preset == "published":
+        mu0 = 1.56e6
+        mat.update(mu0=mu0, mu_a=mu0 / 16.0, a0=0.08, k1=0.0, k2=0.0)
+        load.update(phi_max=6e3)
+        if case == "bending":
+            geo.update(nx=80, ny=8, cell="triangle")
+        else:
+            geo.update(nx=100, ny=10, cell="quadrilateral")
+    if case == "uniaxial":
+        mat.update(r=5.5, theta0=45.0, eta0=1.0e4)  # η0: not in Table 1 (see README)
+        mat["branches"] = copy.deepcopy(_PAPER_BRANCHES)
+        geo, load = dict(_UNIAXIAL_GEOMETRY), dict(_UNIAXIAL_LOADING)
+        num["inertia"] = False
+    return {"material": mat, "geometry": geo, "loading": load, "numerics": num,
+            "output": dict(_OUTPUT)}
+
+
+def _check_value(section: str, name: str, value, spec):
+    unit, desc, kind, bound = spec
+    where = f"{section}.{name}"
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise ParameterError(f"{where} must be true or false ({desc}), got {value!r}")
+        return value
+    if kind is str:
+        if value not in bound:
+            raise ParameterError(f"{where} must be one of {', '.join(bound)} ({desc}), got {value!r}")
+        return value
+    if kind is list:
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"{where} must be a number [{unit}] ({desc}), got {value!r}")
+    if kind is int:
+        if int(value) != value:
+            raise ParameterError(f"{where} must be a whole number ({desc}), got {value!r}")
+        value = int(value)
+    else:
+        value = float(value)
+        if not math.isfinite(value):
+            raise ParameterError(f"{where} must be finite, got {value!r}")
+    if bound is not None and value < bound:
+        raise ParameterError(f"{where} must be >= {bound} [{unit}] ({desc}), got {value!r}")
+    return value
+
+
+def _merge_section(section: str, base: dict, override, fields: dict) -> dict:
+    if override is None:
+        override = {}
+    if not isinstance(override, dict):
+        raise ParameterError(f"{section} must be a mapping of {', '.join(fields)}")
+    out = dict(base)
+    for key, value in override.items():
+        if key not in fields:
+            raise ParameterError(f"unknown key {section}.{key}; allowed: {', '.join(fields)}")
+        out[key] = value
+    for key in list(out):
+        out[key] = _check_value(section, key, out[key], fields[key])
+    return out
+
+
+def _check_branches(branches) -> list[dict]:
+    if not isinstance(branches, list):
+        raise ParameterError("material.branches must be a list of {mu, tau} mappings")
+    out = []
+    for i, b in enumerate(branches):
+        if not isinstance(b, dict) or set(b) != set(BRANCH_FIELDS):
+            raise ParameterError(f"material.branches[{i}] must have exactly the keys mu [Pa], tau [s]")
+        out.append({k: _check_value(f"material.branches[{i}]", k, b[k], BRANCH_FIELDS[k]) for k in b})
+    return out
+
+
+@dataclass(frozen=True)
+class Scales:
+    """Reference values that make the discrete problem O(1) (Newton, conditioning).
+
+    length = Ly, stress = μ0, time = 1 s, potential = Ly sqrt(μ0/ε_a), i.e. one
+    unit of the paper's normalized potential φ̃.
+    """
+    length: float
+    stress: float
+    potential: float
+    time: float = 1.0
+
+    @property
+    def permittivity(self):  # ε scale such that ε φ²/L² = stress
+        return self.stress * self.length**2 / self.potential**2
+
+
+@dataclass
+class Case:
+    """A validated simulation case (SI units throughout)."""
+    case: str
+    preset: str
+    title: str
+    material: dict
+    geometry: dict
+    loading: dict
+    numerics: dict
+    output: dict
+    source: str = ""
+
+    @property
+    def Ly(self) -> float:
+        return self.geometry["Lx"] / self.geometry["aspect_ratio"]
+
+    @property
+    def scales(self) -> Scales:
+        mu0 = self.material["mu0"]
+        eps_a = self.material["eps_perp"] * EPS0
+        return Scales(length=self.Ly, stress=mu0, potential=self.Ly * math.sqrt(mu0 / eps_a))
+
+    @property
+    def is_electric(self) -> bool:
+        return self.case != "uniaxial"
+
+    @property
+    def duration(self) -> float:
+        """Total time T [s] of the load ramp."""
+        if self.is_electric:
+            return self.loading["phi_max"] / self.scales.potential / self.loading["rate"]
+        return (self.loading["stretch_max"] - 1.0) / self.loading["strain_rate"]
+
+    def flat(self) -> dict:
+        """Every parameter as `section.name` -> value, for provenance attributes."""
+        out = {"case": self.case, "preset": self.preset}
+        for sec in SECTIONS:
+            for k, v in getattr(self, sec).items():
+                if k == "branches":
+                    out["material.branch_mu"] = [b["mu"] for b in v]
+                    out["material.branch_tau"] = [b["tau"] for b in v]
+                else:
+                    out[f"{sec}.{k}"] = v
+        return out
+
+
+def units_of(key: str) -> str:
+    sec, _, name = key.partition(".")
+    if name in ("branch_mu", "branch_tau"):
+        return BRANCH_FIELDS[name.split("_")[1]][0]
+    spec = SECTIONS.get(sec, {}).get(name)
+    return spec[0] if spec else ""
+
+
+def build_case(data: dict, source: str = "") -> Case:
+    """Validate a case mapping (as read from YAML) into a `Case`."""
+    if not isinstance(data, dict):
+        raise ParameterError("a case file must be a mapping with keys case, preset, material, ...")
+    allowed = {"case", "preset", "title", *SECTIONS}
+    for key in data:
+        if key not in allowed:
+            raise ParameterError(f"unknown top-level key {key!r}; allowed: {', '.join(sorted(allowed))}")
+    case = data.get("case")
+    if case not in CASE_TYPES:
+        raise ParameterError(f"case must be one of {', '.join(CASE_TYPES)}, got {case!r}")
+    preset = data.get("preset", "published")
+    if preset not in PRESETS:
+        raise ParameterError(f"preset must be one of {', '.join(PRESETS)}, got {preset!r}")
+    base = _preset(preset, case)
+    merged = {sec: _merge_section(sec, base[sec], data.get(sec), fields)
+              for sec, fields in SECTIONS.items()}
+    merged["material"]["branches"] = _check_branches(merged["material"]["branches"])
+    g = merged["geometry"]
+    if not 0.0 < g["electrode_height"] < 1.0:
+        raise ParameterError(f"geometry.electrode_height must lie in (0, 1) (fraction of Ly), got {g['electrode_height']}")
+    return Case(case=case, preset=preset, title=str(data.get("title", case)), source=source, **merged)
+
+
+def load_case(path: str | Path, overrides: dict | None = None) -> Case:
+    """Read and validate a YAML case file; `overrides` maps `section.key` to values."""
+    path = Path(path)
+    if not path.exists():
+        raise ParameterError(f"case file {path} does not exist")
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"case file {path} is not valid YAML: {exc}") from None
+    for dotted, value in (overrides or {}).items():
+        sec, _, key = dotted.partition(".")
+        if not key:
+            data[sec] = value
+        else:
+            if sec not in SECTIONS:
+                raise ParameterError(f"override {dotted!r}: section must be one of {', '.join(SECTIONS)}")
+            data.setdefault(sec, {})
+            data[sec] = dict(data[sec] or {}, **{key: value})
+    return build_case(data, source=str(path))

@@ -1,0 +1,187 @@
+"""Run one case: adaptive load stepping, progress, history and fields.
+
+A step whose Newton solve fails is halved and retried (up to `max_cuts`
+halvings); after `grow_after` easy steps the step doubles back toward its
+nominal size. A run that cannot continue ends cleanly: the history so far is
+written with status `diverged at φ = ...` and the exit code says so.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from mpi4py import MPI
+
+from .output import history_dataset, write_history
+from .solver import LCESolver
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 1, 2, 3
+
+
+class Logger:
+    """Prints on rank 0 and appends to DIR/run.log."""
+
+    def __init__(self, comm, path: Path | None):
+        self.comm = comm
+        self.file = open(path, "a") if (path and comm.rank == 0) else None
+
+    def __call__(self, msg: str):
+        if self.comm.rank == 0:
+            print(msg, flush=True)
+            if self.file:
+                self.file.write(msg + "\n")
+                self.file.flush()
+
+    def close(self):
+        if self.file:
+            self.file.close()
+
+
+class FieldWriter:
+    """VTX (ADIOS2) fields for ParaView: u, θ, director n, φ on degree-1 Lagrange."""
+
+    def __init__(self, solver: LCESolver, path: Path):
+        import basix.ufl
+        from dolfinx import fem, io
+        msh = solver.msh
+        V1 = fem.functionspace(msh, basix.ufl.element("Lagrange", msh.basix_cell(), 1, shape=(2,)))
+        self.solver = solver
+        self.u = fem.Function(V1, name="displacement")
+        self.n = fem.Function(V1, name="director")
+        self.theta = fem.Function(solver.V1, name="theta")
+        self.phi = fem.Function(solver.V1, name="phi")
+        self.writer = io.VTXWriter(msh.comm, str(path), [self.u, self.n, self.theta, self.phi], engine="BP4")
+
+    def write(self, t):
+        import numpy as np
+        s = self.solver
+        sc = s.scales
+        self.u.interpolate(s.displacement())
+        self.u.x.array[:] *= sc.length
+        th = s.w.x.array[s.theta_map]
+        self.theta.x.array[:] = np.degrees(th)
+        self.n.x.array[0::2] = np.cos(th)
+        self.n.x.array[1::2] = np.sin(th)
+        self.phi.x.array[:] = s.w.x.array[s.phi_map] * sc.potential
+        self.writer.write(t)
+
+    def close(self):
+        self.writer.close()
+
+
+def _load_label(solver, value):
+    if solver.setup.electric:
+        return f"φ = {value * solver.scales.potential:.1f} V"
+    return f"λ = {value:.4f}"
+
+
+def run_case(case, out_dir: str | Path, comm=MPI.COMM_WORLD, write_fields=None, flush_every=20) -> tuple[int, str]:
+    """Run `case`, writing DIR/history.nc, DIR/run.log and DIR/fields.bp; returns (exit code, status)."""
+    out = Path(out_dir)
+    if comm.rank == 0:
+        out.mkdir(parents=True, exist_ok=True)
+    comm.barrier()
+    log = Logger(comm, out / "run.log")
+    wall0 = time.perf_counter()
+    log(f"case {case.case} ({case.preset}) from {case.source or '<dict>'} on {comm.size} rank(s)")
+    solver = LCESolver(case, comm=comm, log=log)
+    log(f"setup {solver.setup_time:.1f} s (forms compiled/loaded in {solver.compile_time:.1f} s), "
+        f"{solver.W.dofmap.index_map.size_global * solver.W.dofmap.index_map_bs} dofs, "
+        f"{len(solver.c.branches)} Maxwell branches")
+    fields = None
+    if (case.output["fields"] if write_fields is None else write_fields):
+        fields = FieldWriter(solver, out / "fields.bp")
+        fields.write(0.0)
+    num = case.numerics
+    T = case.duration
+    dt_nom = T / case.loading["steps"]
+    dt, easy = dt_nom, 0
+    records = [dict(_record(solver, 0, 0, 0.0, wall0))]
+    status, code = "completed", EXIT_OK
+    step = 0
+
+    def flush(st):
+        if comm.rank == 0:
+            ds = history_dataset(records, case, st, extra_meta=_meta(solver, wall0),
+                                 variables=solver.setup.history_variables(),
+                                 profiles=solver.setup.history_profiles())
+            write_history(out / "history.nc", ds)
+
+    try:
+        while solver.t < T * (1.0 - 1e-12):
+            dt_try = min(dt, T - solver.t)
+            cuts = 0
+            while True:
+                its = solver.try_step(dt_try)
+                if its is not None:
+                    break
+                cuts += 1
+                if cuts > num["max_cuts"]:
+                    raise _Diverged(solver)
+                log(f"  step {step + 1}: {solver.last_failure}; halving dt to {dt_try / 2:.3e} s")
+                dt_try /= 2.0
+            step += 1
+            records.append(_record(solver, its, cuts, dt_try, wall0))
+            if cuts:
+                dt, easy = dt_try, 0
+            elif its <= 4:
+                easy += 1
+                if easy >= num["grow_after"] and dt < dt_nom:
+                    dt, easy = min(2.0 * dt, dt_nom), 0
+            elapsed = time.perf_counter() - wall0
+            frac = solver.t / T
+            eta = (elapsed - solver.setup_time) * (1.0 - frac) / max(frac, 1e-12)
+            pr = records[-1]
+            log(f"step {step:4d}  t = {solver.t:9.4g} s  {_load_label(solver, solver.load.value):>16s}  "
+                f"Newton {its:2d}  λ1 = {pr['lambda1']:.4f}  θ = {pr['theta']:7.2f}°  ETA {eta:6.1f} s")
+            if fields and (step % case.output["field_every"] == 0):
+                fields.write(solver.t)
+            if step % flush_every == 0:
+                flush("running")
+    except _Diverged as exc:
+        status, code = str(exc), EXIT_DIVERGED
+        log(f"run ended: {status}")
+    except Exception as exc:  # noqa: BLE001 - any failure is recorded, history kept
+        status, code = f"failed: {type(exc).__name__}: {exc}", EXIT_FAILED
+        log(f"run ended: {status}")
+    finally:
+        if fields:
+            fields.write(solver.t)
+            fields.close()
+        flush(status)
+        log(f"{status}; {step} steps in {time.perf_counter() - wall0:.1f} s wall; history in {out / 'history.nc'}")
+        log.close()
+    return code, status
+
+
+class _Diverged(Exception):
+    def __init__(self, solver):
+        super().__init__(f"diverged at {_load_label(solver, solver.setup.load_value(solver.t + 0.0))} "
+                         f"(t = {solver.t:.4g} s): {solver.last_failure}")
+
+
+def _record(solver, its, cuts, dt, wall0):
+    sc = solver.scales
+    rec = {"time": solver.t, "newton_iterations": its, "step_cuts": cuts, "dt": dt,
+           "wall_time": time.perf_counter() - wall0, "fv_det_drift": solver.viscous.max_det_drift()}
+    lv = solver.setup.load_value(solver.t)
+    if solver.setup.electric:
+        rec["phi"] = lv * sc.potential
+        rec["phi_normalized"] = lv
+    rec.update(solver.probes())
+    rec.update(solver.integrals())
+    rec.update(solver.setup.extra_history(solver))
+    return rec
+
+
+def _meta(solver, wall0):
+    return {"setup_time_s": solver.setup_time, "compile_time_s": solver.compile_time,
+            "wall_time_s": time.perf_counter() - wall0, "mpi_ranks": solver.comm.size,
+            "dofs": solver.W.dofmap.index_map.size_global * solver.W.dofmap.index_map_bs,
+            "scale_length_m": sc_val(solver, "length"), "scale_stress_Pa": sc_val(solver, "stress"),
+            "scale_potential_V": sc_val(solver, "potential")}
+
+
+def sc_val(solver, name):
+    return float(getattr(solver.scales, name))
+
