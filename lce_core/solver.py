@@ -87,6 +87,7 @@ class LCESolver:
         self.probe = PointProbe(msh, [pts[k] for k in self.probe_names])
         self.setup_time = time.perf_counter() - t0
         self.t = 0.0
+        self._rate = None
 
     # ------------------------------------------------------------------ state
     def _collapse(self, i):
@@ -236,6 +237,7 @@ class LCESolver:
                 return it, norms
             if it == num["newton_max_it"]:
                 break
+            self.viscous.assemble_tangent()
             self.A.zeroEntries()
             fem_petsc.assemble_matrix(self.A, self.J_form, bcs=self.bcs)
             self.A.assemble()
@@ -259,6 +261,7 @@ class LCESolver:
         else:
             self.v_n.x.array[:] = (u_new - self.u_n.x.array) / dt
         self.u_n.x.array[:] = u_new
+        self._rate = (self.w.x.array - self.w_n.x.array) / dt
         self.w_n.x.array[:] = self.w.x.array
         self.viscous.commit()
 
@@ -266,10 +269,18 @@ class LCESolver:
         self.w.x.array[:] = self.w_n.x.array
         self.viscous.rollback()
 
+    def _predict(self, dt):
+        """Linear extrapolation of the last step: Newton starts O(Δt²) off."""
+        if self._rate is not None:
+            self.w.x.array[:] = self.w_n.x.array + dt * self._rate
+            self.w.x.scatter_forward()
+
     def try_step(self, dt):
-        """One load step of size dt [s]; on failure the state is restored and False returned."""
+        """One load step of size dt [s]; on failure the state is restored and None returned."""
         self.dt.value = dt
         self.load.value = self.setup.load_value(self.t + dt)
+        self.setup.on_load(self, self.t + dt)
+        self._predict(dt)
         try:
             its, norms = self.newton()
         except NewtonFailure as exc:

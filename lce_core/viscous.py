@@ -2,9 +2,9 @@
 
 Scheme. Fv(i) lives at the quadrature points of the mechanical integrals. In
 every global Newton iteration each branch is advanced by the backward-Euler
-step of eq 75 (E.6-E.7), solved as a small local Newton problem per point
+step of eq 75 (E.6-E.7), solved as a small Newton problem per point
 
-    R(Fv) = Fv - Fv_n - Δt/τ_i · M̂(Fe) Fv = 0,   Fe = F Fv^{-1},
+    R(Fv) = Fv - Fv_n - Δt/τ_i · M̂(Fe, θ) Fv = 0,   Fe = F Fv^{-1},
     M̂ = Feᵀ ∂ψ̂/∂Fe   (Mandel stress C.9 per unit modulus, eq 44),
 
 and the branch enters the global problem through its stress S_i = ∂ψ_i/∂g and
@@ -13,14 +13,16 @@ the consistent (condensed) tangent
     A_i = ∂S_i/∂g - ∂S_i/∂Fv (∂R/∂Fv)^{-1} ∂R/∂g,   g = (F11, F12, F21, F22, F33, θ).
 
 So the global system has only (u, p, θ, φ) unknowns whatever the number of
-branches, Newton keeps its quadratic rate, and one compiled kernel serves
-every branch (branch data is copied into work functions).
+branches, and Newton keeps its quadratic rate. The one compiled kernel is the
+value, gradient and Hessian of the branch energy per unit modulus ψ̂(Fe, θ)
+(eq 59); every other quantity follows from it by the chain rule (small 3x3
+algebra below, vectorised over points), and one kernel serves every branch.
 
 Sign: eq 71 prints -ḡ0 K̄0 inside the bracket, eq 75 and E.5 print +ḡ0 K̄0.
 Writing Ḟv = (1/η) M Fv with M = Feᵀ ∂ψ/∂Fe (eqs 44, 52, 70) and P = ∂ψ/∂Fe
 from C.6 gives Ḟv = (1/τ) Fv^{-T} Fᵀ [+ḡ0 K̄0 - ...] F^{-T} Cv: eq 75 is right,
 eq 71 has a sign slip. Here M is obtained by differentiating ψ, so the sign
-cannot slip, and the dissipation M:Lv = τ ‖Lv‖² μ ≥ 0 (eq 54) is recorded.
+cannot slip; the dissipation M:Lv (eq 51) is recorded and is ≥ 0.
 """
 from __future__ import annotations
 
@@ -30,15 +32,52 @@ import ufl
 from dolfinx import fem
 
 from .energy import psi_semisoft
-from .kinematics import components, director, from_components, viscous_from_components
+from .kinematics import COMPONENTS, director, viscous_from_components
 
 NG = 6   # g = (F11, F12, F21, F22, F33, θ)
-NV = 5   # Fv = (a, b, c, d, e): in-plane block and the (3,3) entry
+NV = 5   # block entries of F, Fe, Fv: (1,1), (1,2), (2,1), (2,2), (3,3)
 IDENTITY_FV = np.array([1.0, 0.0, 0.0, 1.0, 1.0])
+_ROWS = np.array([i for i, _ in COMPONENTS])
+_COLS = np.array([j for _, j in COMPONENTS])
+_BASIS = np.zeros((NV, 3, 3))
+_BASIS[np.arange(NV), _ROWS, _COLS] = 1.0
 
 
 class LocalUpdateError(RuntimeError):
     """The pointwise backward-Euler problem of a branch did not converge."""
+
+
+def to_matrix(v):
+    """(N, 5) block entries → (N, 3, 3)."""
+    M = np.zeros((v.shape[0], 3, 3))
+    M[:, _ROWS, _COLS] = v
+    return M
+
+
+def to_vector(M):
+    """(N, 3, 3) → (N, 5) block entries."""
+    return M[:, _ROWS, _COLS]
+
+
+def _T(M):
+    return np.swapaxes(M, -1, -2)
+
+
+def _cols(D):
+    """(N, k, 3, 3) directional derivatives → (N, 5, k) Jacobian columns."""
+    return np.swapaxes(D[:, :, _ROWS, _COLS], 1, 2)
+
+
+def _hess_apply(H, dFe):
+    """δP̂e for directions δFe (N, k, 3, 3) through the Fe-Fe block of the Hessian."""
+    return to_matrix_k(np.einsum("nab,nkb->nka", H[:, :NV, :NV], dFe[:, :, _ROWS, _COLS]))
+
+
+def to_matrix_k(v):
+    """(N, k, 5) → (N, k, 3, 3)."""
+    M = np.zeros((*v.shape[:2], 3, 3))
+    M[:, :, _ROWS, _COLS] = v
+    return M
 
 
 def quadrature_space(msh, degree, shape):
@@ -87,119 +126,177 @@ class QuadratureData:
         return vals.reshape((self.npoints, *expr.value_shape))
 
 
+class PointEnergy:
+    """A pointwise energy ψ(F, θ) with gradient and Hessian in x = (F11, F12, F21, F22, F33, θ).
+
+    `psi(F, theta)` builds the UFL energy from a block-structured 3x3 F.
+    """
+
+    def __init__(self, qd: QuadratureData, psi, jit_options):
+        self.qd = qd
+        self.x = qd.function((NG,), "F_theta")
+        xv = ufl.variable(self.x)
+        e = psi(viscous_from_components(xv), xv[5])
+        grad = ufl.diff(e, xv)
+        hess = ufl.diff(grad, xv)
+        flat = [e, *grad] + [hess[i, j] for i in range(NG) for j in range(NG)]
+        # These small kernels run ~10^4 times per simulation: -O2 -march=native
+        # evaluates them 2x faster than -O1 for a few seconds more compile time.
+        opts = dict(jit_options or {}, cffi_extra_compile_args=["-O2", "-march=native"])
+        self.expr = qd.expression(ufl.as_vector(flat), opts)
+
+    def __call__(self, F, theta):
+        """F (N,3,3), θ (N,) → ψ (N,), ∂ψ/∂F (N,3,3), ∂ψ/∂θ (N,), Hessian in x (N,6,6)."""
+        x = np.concatenate([to_vector(F), theta[:, None]], axis=1)
+        self.qd.write(self.x, x)
+        v = self.qd.evaluate(self.expr)
+        return v[:, 0], to_matrix(v[:, 1:1 + NV]), v[:, 1 + NV], v[:, 1 + NG:].reshape(-1, NG, NG)
+
+
+def branch_energy(qd, c, jit_options):
+    """ψ̂(Fe, θ) of eq 59 per unit branch modulus."""
+    return PointEnergy(qd, lambda Fe, th: psi_semisoft(Fe, director(th), director(c.theta0), 1.0,
+                                                     c.mua_ratio, c.r, c.a0, c.ap, c.m), jit_options)
+
+
 class ViscousBranches:
     """All Maxwell branches of the generalized Maxwell model at the quadrature points.
 
-    `g` is the Function holding (F11, F12, F21, F22, F33, θ) at the points; the
-    caller fills it (from u, θ in the FE solver; directly in the material-point
-    driver). `update(dt)` advances every branch to the trial state and fills
-    `stress` (Σ S_i) and `tangent` (Σ A_i) for the global problem.
+    `set_g` takes (F11, F12, F21, F22, F33, θ) at the points (from u, θ in the FE
+    solver, directly in the material-point driver). `update(dt)` advances every
+    branch to that state and fills `stress` (Σ S_i) and `tangent` (Σ A_i).
     """
 
     def __init__(self, qd: QuadratureData, consts, branches, jit_options):
         self.qd = qd
-        self.branches = list(branches)             # (mu/mu0, tau[s]) nondimensional moduli
-        self.g = qd.function((NG,), "g")
+        self.branches = list(branches)             # (μ_i/μ0, τ_i [s])
+        self.energy = branch_energy(qd, consts, jit_options)
         self.stress = qd.function((NG,), "S_neq")
         self.tangent = qd.function((NG, NG), "A_neq")
         self.psi = qd.function((), "psi_neq")
         self.dissipation = qd.function((), "D_neq")
         npts = qd.npoints
+        self.g = np.tile(np.array([1.0, 0.0, 0.0, 1.0, 1.0, 0.0]), (npts, 1))
         self.Fv = [np.tile(IDENTITY_FV, (npts, 1)) for _ in self.branches]
         self.Fv_n = [f.copy() for f in self.Fv]
-        self._fv = qd.function((NV,), "Fv_work")
-        self._fv_n = qd.function((NV,), "Fv_n_work")
-        self._mu = fem.Constant(qd.msh, 1.0)
-        self._dt_tau = fem.Constant(qd.msh, 0.0)
-        self._inv_dt = fem.Constant(qd.msh, 0.0)
-        self._compile(consts, jit_options)
+        self._dFv_dg = [np.zeros((npts, NV, NG)) for _ in self.branches]
+        self._g_last = self.g.copy()
         self.local_iterations = 0
 
-    def _compile(self, c, jit_options):
-        fvv = ufl.variable(self._fv)
-        gv = ufl.variable(self.g)
-        Fv = viscous_from_components(fvv)
-        Fv_n = viscous_from_components(self._fv_n)
-        F = from_components(gv)
-        n, n0 = director(gv[5]), director(c.theta0)
-        Fe = ufl.variable(F * ufl.inv(Fv))
-        psi_hat = psi_semisoft(Fe, n, n0, 1.0, c.mua_ratio, c.r, c.a0, c.ap, c.m)
-        M = Fe.T * ufl.diff(psi_hat, Fe)                      # Mandel stress / μ_i (C.9)
-        R = components(Fv - Fv_n - self._dt_tau * M * Fv)     # backward Euler (E.7)
-        dR = ufl.diff(R, fvv)
-        self._local = self.qd.expression(ufl.as_vector([*R] + [dR[i, j] for i in range(NV) for j in range(NV)]), jit_options)
-        psi = self._mu * psi_hat
-        S = ufl.diff(psi, gv)
-        dSdg, dSdv, dRdg = ufl.diff(S, gv), ufl.diff(S, fvv), ufl.diff(R, gv)
-        Lv = (Fv - Fv_n) * ufl.inv(Fv) * self._inv_dt          # discrete L^v(i) (eq 14)
-        diss = self._mu * ufl.inner(M, Lv)                     # M : Lv (eq 51)
-        flat = [psi, *S]
-        flat += [dSdg[i, j] for i in range(NG) for j in range(NG)]
-        flat += [dSdv[i, j] for i in range(NG) for j in range(NV)]
-        flat += [dRdg[i, j] for i in range(NV) for j in range(NG)]
-        flat += [diss]
-        self._tangent = self.qd.expression(ufl.as_vector(flat), jit_options)
-
     def set_g(self, values):
-        self.qd.write(self.g, values)
+        self.g = np.asarray(values).reshape(self.qd.npoints, NG)
 
-    def _solve_local(self, k, dt, tol=1e-12, max_it=40):
+    # -- one branch -----------------------------------------------------------
+    # Directional derivatives are taken along all five block directions E_k at
+    # once: arrays (N, 5, 3, 3), k on axis 1.
+    def _residual(self, Fv, Fv_n, c):
+        """R and ∂R/∂Fv (N,5,5) of the backward-Euler step, plus the energy data."""
+        F, theta = to_matrix(self.g[:, :NV]), self.g[:, NV]
+        Fvm = to_matrix(Fv)
+        Fvi = np.linalg.inv(Fvm)
+        Fe = F @ Fvi
+        psi, Pe, h, H = self.energy(Fe, theta)
+        FeT = _T(Fe)
+        M = FeT @ Pe
+        R = to_vector(Fvm - to_matrix(Fv_n) - c * M @ Fvm)
+        # δFv = E_k: δFe = -Fe E_k Fv^{-1}
+        dFe = -(Fe[:, None] @ _BASIS[None]) @ Fvi[:, None]
+        dPe = _hess_apply(H, dFe)
+        dM = _T(dFe) @ Pe[:, None] + FeT[:, None] @ dPe
+        dRk = _BASIS[None] - c * (dM @ Fvm[:, None] + M[:, None] @ _BASIS[None])
+        dR = np.swapaxes(dRk[:, :, _ROWS, _COLS], 1, 2)      # (N, row, k)
+        return R, dR, (F, Fvm, Fvi, Fe, psi, Pe, h, H, M)
+
+    def _solve_local(self, k, dt, x0, tol=1e-12, max_it=40):
         mu, tau = self.branches[k]
-        self._dt_tau.value = dt / tau
-        self.qd.write(self._fv_n, self.Fv_n[k])
-        x = self.Fv[k].copy()
+        c = dt / tau
+        x = x0
         for it in range(max_it):
-            self.qd.write(self._fv, x)
-            vals = self.qd.evaluate(self._local)
-            R, dR = vals[:, :NV], vals[:, NV:].reshape(-1, NV, NV)
-            err = np.max(np.abs(R)) if R.size else 0.0
+            R, dR, data = self._residual(x, self.Fv_n[k], c)
+            err = float(np.max(np.abs(R))) if R.size else 0.0
             if err < tol:
                 self.local_iterations += it
-                return x, dR
+                return x, dR, data
             x = x - np.linalg.solve(dR, R[..., None])[..., 0]
         raise LocalUpdateError(f"branch {k}: backward-Euler update did not converge (|R| = {err:.2e})")
 
+    def _branch_tangent(self, mu, c, dR, data):
+        """Condensed A_i and dFv/dg from the converged local state."""
+        F, Fvm, Fvi, Fe, psi, Pe, h, H, M = data
+        n = F.shape[0]
+        FviT = _T(Fvi)[:, None]
+        HtF = H[:, NV, :NV]
+        dSdg = np.empty((n, NG, NG))
+        dSdv = np.empty((n, NG, NV))
+        dRdg = np.empty((n, NV, NG))
+        # δF = E_k: δFe = E_k Fv^{-1}
+        dFe = _BASIS[None] @ Fvi[:, None]
+        dPe = _hess_apply(H, dFe)
+        dSdg[:, :NV, :NV] = mu * _cols(dPe @ FviT)
+        dSdg[:, NV, :NV] = mu * np.einsum("na,nka->nk", HtF, dFe[:, :, _ROWS, _COLS])
+        dM = _T(dFe) @ Pe[:, None] + _T(Fe)[:, None] @ dPe
+        dRdg[:, :, :NV] = _cols(-c * dM @ Fvm[:, None])
+        # δFv = E_k: δFe = -Fe E_k Fv^{-1}, δFv^{-1} = -Fv^{-1} E_k Fv^{-1}
+        dFe = -(Fe[:, None] @ _BASIS[None]) @ Fvi[:, None]
+        dFvi = -(Fvi[:, None] @ _BASIS[None]) @ Fvi[:, None]
+        dPe = _hess_apply(H, dFe)
+        dSdv[:, :NV, :] = mu * _cols(dPe @ FviT + Pe[:, None] @ _T(dFvi))
+        dSdv[:, NV, :] = mu * np.einsum("na,nka->nk", HtF, dFe[:, :, _ROWS, _COLS])
+        # δθ
+        dPe = to_matrix(H[:, :NV, NV])
+        dSdg[:, :NV, NV] = mu * to_vector(dPe @ _T(Fvi))
+        dSdg[:, NV, NV] = mu * H[:, NV, NV]
+        dRdg[:, :, NV] = to_vector(-c * (_T(Fe) @ dPe) @ Fvm)
+        dFv_dg = -np.linalg.solve(dR, dRdg)
+        return dSdg + dSdv @ dFv_dg, dFv_dg
+
     def update(self, dt):
-        """Advance all branches to the current g over Δt; fill stress, tangent, ψ, D."""
+        """Advance all branches to the current g over Δt; fill stress, ψ and D.
+
+        The tangent is formed only when asked for (`assemble_tangent`), so the
+        last, converged Newton iteration does not pay for it.
+        """
         npts = self.qd.npoints
         S = np.zeros((npts, NG))
-        A = np.zeros((npts, NG, NG))
         psi = np.zeros(npts)
         diss = np.zeros(npts)
-        self._inv_dt.value = 1.0 / dt if dt > 0 else 0.0
+        dg = self.g - self._g_last
+        self._states = []
         for k, (mu, tau) in enumerate(self.branches):
-            if dt > 0:
-                x, dR = self._solve_local(k, dt)
-            else:       # instantaneous response: Fv frozen
-                x, dR = self.Fv_n[k].copy(), None
+            c = dt / tau
+            # Predictor from the last tangent: the local Newton starts O(|Δg|²) off.
+            x0 = self.Fv[k] + np.einsum("nab,nb->na", self._dFv_dg[k], dg)
+            x, dR, data = self._solve_local(k, dt, x0)
             self.Fv[k] = x
-            self._mu.value = mu
-            self.qd.write(self._fv, x)
-            self.qd.write(self._fv_n, self.Fv_n[k])
-            vals = self.qd.evaluate(self._tangent)
-            o = 0
-            psi += vals[:, o]; o += 1
-            S += vals[:, o:o + NG]; o += NG
-            dSdg = vals[:, o:o + NG * NG].reshape(-1, NG, NG); o += NG * NG
-            dSdv = vals[:, o:o + NG * NV].reshape(-1, NG, NV); o += NG * NV
-            dRdg = vals[:, o:o + NV * NG].reshape(-1, NV, NG); o += NV * NG
-            diss += vals[:, o]
-            if dR is None:
-                A += dSdg
-            else:
-                A += dSdg - dSdv @ np.linalg.solve(dR, dRdg)
+            F, Fvm, Fvi, Fe, psi_k, Pe, h, H, M = data
+            S[:, :NV] += mu * to_vector(Pe @ _T(Fvi))          # ∂ψ_i/∂F = P_e Fv^{-T}
+            S[:, NV] += mu * h
+            psi += mu * psi_k
+            if dt > 0:      # M : Lv with the discrete Lv = (Fv - Fv_n)/Δt Fv^{-1} (eqs 14, 51)
+                Lv = (Fvm - to_matrix(self.Fv_n[k])) @ Fvi / dt
+                diss += mu * np.einsum("nij,nij->n", M, Lv)
+            self._states.append((mu, c, dR, data))
+        self._g_last = self.g.copy()
         self.qd.write(self.stress, S)
-        self.qd.write(self.tangent, A)
         self.qd.write(self.psi, psi)
         self.qd.write(self.dissipation, diss)
+
+    def assemble_tangent(self):
+        """Σ_i A_i at the state of the last `update` into `tangent`."""
+        A = np.zeros((self.qd.npoints, NG, NG))
+        for k, (mu, c, dR, data) in enumerate(self._states):
+            Ak, self._dFv_dg[k] = self._branch_tangent(mu, c, dR, data)
+            A += Ak
+        self.qd.write(self.tangent, A)
 
     def commit(self):
         """Accept the step: Fv_n ← Fv."""
         self.Fv_n = [f.copy() for f in self.Fv]
 
     def rollback(self):
-        """Reject the step: Fv ← Fv_n."""
+        """Reject the step: Fv ← Fv_n (the predictor restarts from the last accepted state)."""
         self.Fv = [f.copy() for f in self.Fv_n]
+        self._dFv_dg = [np.zeros_like(d) for d in self._dFv_dg]
 
     def max_det_drift(self):
         """max |det Fv - 1| over branches and points (isochoric flow check)."""

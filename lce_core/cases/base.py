@@ -33,6 +33,9 @@ class Setup:
             return ld["rate"] * t
         return 1.0 + ld["strain_rate"] * t
 
+    def on_load(self, solver, t):
+        """Update boundary data that is not the `load` Constant itself (before each step)."""
+
     def probe_points(self):
         """Probe name → nondimensional point; λ1 at (Lx/2, Ly/2), θ at (Lx/2, 3Ly/4)."""
         return {"lambda1": (0.5 * self.lx, 0.5 * self.ly), "theta": (0.5 * self.lx, 0.75 * self.ly)}

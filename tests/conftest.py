@@ -1,0 +1,17 @@
+import dolfinx_solver  # noqa: F401  (must precede dolfinx/petsc4py)
+import numpy as np
+import pytest
+from dolfinx import fem, mesh
+from mpi4py import MPI
+
+
+@pytest.fixture(scope="session")
+def unit_mesh():
+    return mesh.create_unit_square(MPI.COMM_SELF, 1, 1, mesh.CellType.quadrilateral)
+
+
+def eval_at_point(msh, expr, jit_options=None):
+    """Compile `expr` once; returns a callable giving its value at the cell centre."""
+    e = fem.Expression(expr, np.array([[0.5, 0.5]]), jit_options=jit_options or {"cffi_extra_compile_args": ["-O1"]})
+    cells = np.array([0], dtype=np.int32)
+    return lambda: e.eval(msh, cells).reshape(-1).copy()

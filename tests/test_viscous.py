@@ -1,0 +1,93 @@
+"""Maxwell branches: backward-Euler update, consistent tangent, relaxation, dissipation."""
+import numpy as np
+import pytest
+
+from lce_core.material_point import MaterialPoint
+from lce_core.parameters import build_case
+from lce_core.viscous import NG
+
+
+def _case(**material):
+    return build_case({"case": "freedericksz", "preset": "published", "material": material})
+
+
+@pytest.fixture(scope="module")
+def point():
+    return MaterialPoint(_case(), npoints=3)
+
+
+def test_condensed_tangent_equals_finite_differences_of_the_updated_stress(point):
+    vb = point.viscous
+    rng = np.random.default_rng(3)
+    g0 = np.tile([1.0, 0.0, 0.0, 1.0, 1.0, 0.1], (3, 1)) + 0.15 * rng.uniform(-1, 1, (3, NG))
+    dt = 0.7
+    vb.Fv_n = [f + 0.05 * rng.uniform(-1, 1, f.shape) for f in vb.Fv_n]
+    vb.rollback()
+
+    def stress(g):
+        vb.rollback()
+        vb.set_g(g)
+        vb.update(dt)
+        return point.qd.read(vb.stress, (NG,)).copy()
+
+    stress(g0)
+    vb.assemble_tangent()
+    A = point.qd.read(vb.tangent, (NG, NG)).copy()
+    eps = 1e-6
+    for k in range(NG):
+        gp, gm = g0.copy(), g0.copy()
+        gp[:, k] += eps
+        gm[:, k] -= eps
+        fd = (stress(gp) - stress(gm)) / (2 * eps)
+        assert np.allclose(A[:, :, k], fd, rtol=1e-6, atol=1e-6 * np.abs(A).max()), f"column {k}"
+    vb.Fv_n = [np.tile([1.0, 0, 0, 1.0, 1.0], (3, 1)) for _ in vb.Fv_n]
+    vb.rollback()
+
+
+def test_small_shear_relaxes_at_the_backward_euler_rate_of_the_dashpot_law():
+    """Neo-Hookean limit (r = 1, no semi-soft terms), held shear γ.
+
+    With ψ = μ/2 (tr C̄ - 3) and Lv = M/η (eq 52), the branch stress obeys
+    σ̇ = -(2μ/η) σ at small strain: relaxation time τ/2 for τ = η/μ. Backward
+    Euler gives the factor 1/(1 + 2Δt/τ) per step.
+    """
+    tau, dt, n = 2.0, 0.5, 6
+    case = _case(r=1.0, a0=0.0, ap=0.0, mu_a=0.0, k1=0.0, branches=[{"mu": 1.0e6, "tau": tau}])
+    mp = MaterialPoint(case, 1)
+    gamma = 1e-5
+    times = np.arange(n + 1) * dt
+    res = mp.run(times, {1: np.full((n + 1, 1), gamma)}, free=[])
+    shear_neq = res["stress"][:, 0, 1] - res["stress"][0, 0, 1] * 0  # total P12
+    eq_part = 0.7e6 * gamma                                  # μ0 γ of the equilibrium branch
+    neq = shear_neq - eq_part
+    assert neq[0] == pytest.approx(1.0e6 * gamma, rel=1e-3)
+    ratio = neq[1:] / neq[:-1]
+    assert ratio == pytest.approx(np.full(n, 1.0 / (1.0 + 2.0 * dt / tau)), rel=1e-3)
+
+
+def test_dissipation_is_nonnegative_and_branch_energy_relaxes_at_held_strain():
+    case = _case(theta0=30.0)
+    mp = MaterialPoint(case, 2)
+    t_load = np.linspace(0.0, 2.0, 21)
+    t_hold = np.linspace(2.0, 30.0, 41)[1:]
+    times = np.concatenate([t_load, t_hold])
+    lam = np.concatenate([1.0 + 0.3 * t_load / 2.0, np.full(t_hold.size, 1.3)])
+    res = mp.run(times, {0: np.stack([lam, lam[::-1] * 0 + lam], 1)}, free=[2, 3, 5])
+    D = res["dissipation"]
+    assert np.all(D[1:] >= -1e-9 * np.abs(D).max())
+    assert D.max() > 0.0
+    psi_neq = res["psi_neq"][t_load.size:, 0]
+    assert np.all(np.diff(psi_neq) <= 1e-12 * psi_neq[0])
+    assert psi_neq[-1] < 0.5 * psi_neq[0]
+
+
+def test_det_fv_drift_of_backward_euler_is_first_order_in_the_step():
+    """tr M = 0 keeps det Fv = 1 exactly in time; backward Euler (E.7) drifts by O(Δt)."""
+    drift = []
+    for n in (20, 40, 80):
+        mp = MaterialPoint(_case(), 1)
+        times = np.linspace(0, 5, n + 1)
+        mp.run(times, {0: (1.0 + 0.1 * times)[:, None]}, free=[2, 3, 5])
+        drift.append(mp.viscous.max_det_drift())
+    rates = np.log2(np.array(drift[:-1]) / np.array(drift[1:]))
+    assert np.all((rates > 0.8) & (rates < 1.3)), (drift, rates)
