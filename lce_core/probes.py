@@ -46,10 +46,12 @@ class PointProbe:
         if np.any(found):
             vals[found] = f.eval(p3[found], cells[found]).reshape(int(found.sum()), -1)
         rank = self.comm.rank
-        owner = np.where(found, rank, self.comm.size)
-        min_owner = self.comm.allreduce(owner, op=MPI.MIN)
+        owner = np.where(found, rank, self.comm.size).astype(np.int32)
+        min_owner = np.empty_like(owner)
+        self.comm.Allreduce(owner, min_owner, op=MPI.MIN)
         mine = (min_owner == rank)[:, None]
-        out = self.comm.allreduce(np.where(mine, vals, 0.0), op=MPI.SUM)
+        out = np.empty_like(vals)
+        self.comm.Allreduce(np.ascontiguousarray(np.where(mine, vals, 0.0)), out, op=MPI.SUM)
         if np.any(min_owner == self.comm.size):
             raise ValueError("probe point outside the mesh")
         return out

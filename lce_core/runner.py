@@ -7,6 +7,7 @@ written with status `diverged at φ = ...` and the exit code says so.
 """
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
@@ -144,6 +145,11 @@ def run_case(case, out_dir: str | Path, comm=MPI.COMM_WORLD, write_fields=None, 
     except Exception as exc:  # noqa: BLE001 - any failure is recorded, history kept
         status, code = f"failed: {type(exc).__name__}: {exc}", EXIT_FAILED
         log(f"run ended: {status}")
+        if comm.size > 1:
+            # An error on one rank would leave the others waiting in a collective;
+            # the history flushed so far stays on disk.
+            print(f"rank {comm.rank}: {status}", file=sys.stderr, flush=True)
+            comm.Abort(EXIT_FAILED)
     finally:
         if fields:
             fields.write(solver.t)

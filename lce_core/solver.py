@@ -225,10 +225,15 @@ class LCESolver:
         self.w.x.scatter_forward()
         norms = []
         for it in range(num["newton_max_it"] + 1):
+            message = ""
             try:
                 self.update_constitutive()
             except LocalUpdateError as exc:
-                raise NewtonFailure(str(exc)) from None
+                message = str(exc)
+            # every rank must leave the Newton loop together
+            messages = [m for m in self.comm.allgather(message) if m]
+            if messages:
+                raise NewtonFailure(messages[0])
             rnorm = self.assemble_residual().norm()
             norms.append(rnorm)
             if not math.isfinite(rnorm):

@@ -1,0 +1,111 @@
+"""Finite-element solver: reference state, Newton rate, homogeneous patch vs material point."""
+import math
+
+import numpy as np
+import pytest
+from dolfinx import fem
+
+from lce_core.cases import SETUPS
+from lce_core.cases.base import Setup
+from lce_core.material_point import MaterialPoint
+from lce_core.parameters import build_case
+from lce_core.solver import LCESolver
+
+# Homogeneous deformation of the patch: F(s) = I + s G, s = t / T.
+G = np.array([[0.25, 0.08], [0.04, -0.12]])
+
+
+class HomogeneousPatch(Setup):
+    """Square patch with u = (F(t) - I) X on the whole boundary and φ = 0: uniform fields."""
+
+    def boundary_conditions(self, W, msh, load):
+        Vu, _ = W.sub(0).collapse()
+        self.u_bc = fem.Function(Vu)
+        self.base = fem.Function(Vu)
+        self.base.interpolate(lambda x: G @ x[:2])
+        everywhere = lambda x: np.ones(x.shape[1], dtype=bool)  # noqa: E731
+        fdim = msh.topology.dim - 1
+        from dolfinx import mesh as dmesh
+        facets = dmesh.locate_entities_boundary(msh, fdim, everywhere)
+        dofs_u = fem.locate_dofs_topological((W.sub(0), Vu), fdim, facets)
+        dofs_phi = fem.locate_dofs_topological(W.sub(3), fdim, facets)
+        return [fem.dirichletbc(self.u_bc, dofs_u, W.sub(0)),
+                fem.dirichletbc(fem.Constant(msh, 0.0), dofs_phi, W.sub(3))]
+
+    def on_load(self, solver, t):
+        self.u_bc.x.array[:] = (t / self.case.duration) * self.base.x.array
+
+    def load_value(self, t):
+        return 0.0
+
+
+def _patch_case():
+    return build_case({"case": "freedericksz", "preset": "published",
+                       "material": {"theta0": 30.0},
+                       "geometry": {"aspect_ratio": 1.0, "nx": 2, "ny": 2},
+                       "loading": {"rate": 1.0, "phi_max": 5.0 * 3614.16, "steps": 10},
+                       "numerics": {"inertia": False}})
+
+
+@pytest.fixture(scope="module")
+def patch_solver():
+    SETUPS["patch"] = HomogeneousPatch
+    case = _patch_case()
+    case.case = "patch"
+    try:
+        yield LCESolver(case)
+    finally:
+        SETUPS.pop("patch", None)
+
+
+def test_homogeneous_patch_matches_material_point_integration(patch_solver):
+    s = patch_solver
+    case = s.case
+    T, n = case.duration, case.loading["steps"]
+    thetas, psi_neq = [], []
+    area = case.geometry["aspect_ratio"] * case.Ly**2
+    for k in range(n):
+        assert s.try_step(T / n) is not None, s.last_failure
+        th = s.w.x.array[s.theta_map]
+        assert np.ptp(th) < 1e-7              # the director field stays uniform
+        thetas.append(th.mean())
+        psi_neq.append(s.integrals()["psi_neq"] / area)
+    mp = MaterialPoint(case, 1)
+    times = np.linspace(0.0, T, n + 1)
+    s_of_t = times / T
+    pres = {0: 1 + G[0, 0] * s_of_t, 1: G[0, 1] * s_of_t, 2: G[1, 0] * s_of_t, 3: 1 + G[1, 1] * s_of_t}
+    res = mp.run(times, {k: v[:, None] for k, v in pres.items()}, free=[5])
+    assert np.allclose(thetas, res["g"][1:, 0, 5], rtol=0, atol=1e-9)
+    assert np.allclose(psi_neq, res["psi_neq"][1:, 0], rtol=1e-8)
+    assert abs(thetas[-1] - math.radians(30.0)) > 0.05   # the director did turn
+
+
+@pytest.fixture(scope="module")
+def freedericksz_solver():
+    case = build_case({"case": "freedericksz", "preset": "published"})
+    return LCESolver(case)
+
+
+def test_reference_state_has_zero_residual(freedericksz_solver):
+    s = freedericksz_solver
+    s.dt.value = 0.01
+    s.load.value = 0.0
+    s.update_constitutive()
+    assert s.assemble_residual().norm() < 1e-13
+
+
+def test_newton_converges_quadratically(freedericksz_solver):
+    s = freedericksz_solver
+    dt = s.case.duration / 200
+    for _ in range(70):                        # into the Fréedericksz transition (~4.2 kV)
+        assert s.try_step(dt) is not None
+    s.dt.value = dt
+    s.load.value = s.setup.load_value(s.t + dt)
+    its, norms = s.newton()
+    assert its <= 5
+    r = np.array(norms)
+    prev, nxt = r[1:-1], r[2:]
+    judged = (prev < 5e-2) & (nxt > 1e-12)     # asymptotic range, above round-off
+    assert judged.sum() >= 2, r
+    assert np.all(nxt[judged] <= 50.0 * prev[judged] ** 2), r
+    assert r[-1] < 1e-12
