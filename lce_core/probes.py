@@ -60,9 +60,10 @@ class PointProbe:
         """f at the points, shape (npoints, value_size)."""
         return self._eval(f, self.points)
 
-    def gradient(self, f, axis):
-        """∂f/∂x_axis at the points by a central difference."""
+    def gradient(self, f, axis, index):
+        """∂f/∂x_axis at point `index` by a central difference."""
         d = np.zeros(2)
         d[axis] = self.delta
-        plus, minus = self._eval(f, self.points + d), self._eval(f, self.points - d)
-        return (plus - minus) / (2.0 * self.delta)
+        p = self.points[index:index + 1]
+        plus, minus = self._eval(f, p + d), self._eval(f, p - d)
+        return ((plus - minus) / (2.0 * self.delta))[0]

@@ -24,7 +24,7 @@ class Logger:
 
     def __init__(self, comm, path: Path | None):
         self.comm = comm
-        self.file = open(path, "a") if (path and comm.rank == 0) else None
+        self.file = open(path, "w") if (path and comm.rank == 0) else None
 
     def __call__(self, msg: str):
         if self.comm.rank == 0:

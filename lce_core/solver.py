@@ -322,8 +322,26 @@ class LCESolver:
 
     def probes(self):
         """λ1 = F11 at (Lx/2, Ly/2), θ [deg] at (Lx/2, 3Ly/4)."""
-        u, th = self.displacement(), self.director_angle()
-        i_l, i_t = self.probe_names.index("lambda1"), self.probe_names.index("theta")
-        F11 = 1.0 + self.probe.gradient(u, 0)[i_l, 0]
-        theta = self.probe.values(th)[i_t, 0]
-        return {"lambda1": float(F11), "theta": math.degrees(float(theta))}
+        th = self.director_angle()
+        theta = self.probe.values(th)[self.probe_names.index("theta"), 0]
+        return {"lambda1": float(self.probe_gradient("lambda1")[0, 0]), "theta": math.degrees(float(theta))}
+
+    def probe_gradient(self, name):
+        """In-plane F = I + Grad u (2x2) at a named probe point (central differences)."""
+        u = self.displacement()
+        i = self.probe_names.index(name)
+        gx, gy = self.probe.gradient(u, 0, i), self.probe.gradient(u, 1, i)
+        return np.eye(2) + np.stack([gx, gy], axis=1)
+
+    def probe_displacements(self, names):
+        """Nondimensional u (len(names), 2) at named probe points."""
+        vals = self.probe.values(self.displacement())
+        return np.array([vals[self.probe_names.index(n)] for n in names])
+
+    def displacement_at(self, points):
+        """Nondimensional u at arbitrary points (N, 2)."""
+        key = np.asarray(points, dtype=float).tobytes()
+        if getattr(self, "_extra_probe_key", None) != key:
+            self._extra_probe = PointProbe(self.msh, points)
+            self._extra_probe_key = key
+        return self._extra_probe.values(self.displacement())

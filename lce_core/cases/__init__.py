@@ -3,9 +3,11 @@
 Each case type is a `Setup` subclass; `setup_for(case)` picks it by name.
 """
 from .base import Setup
+from .bilayer import Bending, Buckling
 from .freedericksz import Freedericksz
+from .uniaxial import Uniaxial
 
-SETUPS = {"freedericksz": Freedericksz}
+SETUPS = {"freedericksz": Freedericksz, "bending": Bending, "buckling": Buckling, "uniaxial": Uniaxial}
 
 
 def setup_for(case) -> Setup:

@@ -57,6 +57,12 @@ class Setup:
         ents = mesh.locate_entities(msh, fdim, marker)
         return fem.locate_dofs_topological(W_sub, fdim, ents)
 
+    def clamp(self, W, msh, marker):
+        """u = 0 on the boundary facets where marker holds (both components)."""
+        zero = fem.Constant(msh, 0.0)
+        Wu = W.sub(0)
+        return [fem.dirichletbc(zero, self.dofs_on(Wu.sub(i), msh, marker), Wu.sub(i)) for i in range(2)]
+
     @staticmethod
     def vertex_dofs(W_sub, msh, marker):
         verts = mesh.locate_entities(msh, 0, marker)

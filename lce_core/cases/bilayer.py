@@ -1,0 +1,114 @@
+"""Bilayer actuators: cantilever bending (Section 7.3) and clamped-clamped buckling (7.4).
+
+Two LCE layers with identical director fields. Top electrode φ ramps up; the
+electrode embedded at y_e and the bottom are grounded, so only the upper layer
+carries a field (Fig 4b, c). The mesh is graded so that a row of nodes lies on
+y = y_e whatever the number of cells.
+"""
+import math
+
+import numpy as np
+from dolfinx import fem
+
+from .base import Setup
+
+
+class Bilayer(Setup):
+    clamped_right = False
+
+    @property
+    def y_e(self):
+        return self.case.geometry["electrode_height"] * self.ly
+
+    def mesh(self, comm):
+        msh = super().mesh(comm)
+        ny = self.case.geometry["ny"]
+        k = min(max(round(self.case.geometry["electrode_height"] * ny), 1), ny - 1)
+        yk, ye = k / ny, self.y_e
+        x = msh.geometry.x
+        y = x[:, 1].copy()
+        # piecewise-linear map [0, yk] → [0, ye], [yk, 1] → [ye, 1]: node row k sits on y_e
+        x[:, 1] = np.where(y <= yk, y * ye / yk, ye + (y - yk) * (1.0 - ye) / (1.0 - yk))
+        return msh
+
+    def boundary_conditions(self, W, msh, load):
+        tol = 1e-8
+        lx, ly, ye = self.lx, self.ly, self.y_e
+        zero = fem.Constant(msh, 0.0)
+        Wphi = W.sub(3)
+        left = lambda x: np.isclose(x[0], 0.0, atol=tol)  # noqa: E731
+        right = lambda x: np.isclose(x[0], lx, atol=tol)  # noqa: E731
+        top = lambda x: np.isclose(x[1], ly, atol=tol)  # noqa: E731
+        bottom = lambda x: np.isclose(x[1], 0.0, atol=tol)  # noqa: E731
+        middle = lambda x: np.isclose(x[1], ye, atol=tol)  # noqa: E731
+        bcs = self.clamp(W, msh, left)
+        if self.clamped_right:
+            bcs += self.clamp(W, msh, right)
+        bcs += [fem.dirichletbc(load, self.dofs_on(Wphi, msh, top), Wphi),
+                fem.dirichletbc(zero, self.dofs_on(Wphi, msh, middle, boundary=False), Wphi),
+                fem.dirichletbc(zero, self.dofs_on(Wphi, msh, bottom), Wphi)]
+        return bcs
+
+    def extra_points(self):
+        return {}
+
+    def probe_points(self):
+        pts = super().probe_points()
+        pts.update(self.extra_points())
+        return pts
+
+    def extra_history(self, solver):
+        F = solver.probe_gradient("lambda1")
+        C = F.T @ F
+        return {"principal_stretch": float(math.sqrt(max(np.linalg.eigvalsh(C).max(), 1.0)))}
+
+    def history_variables(self):
+        return {"principal_stretch": ("1", "largest principal stretch at (Lx/2, Ly/2)")}
+
+
+class Bending(Bilayer):
+    """Cantilever: left edge clamped; tip displacement and rotation recorded."""
+
+    def extra_points(self):
+        return {"tip_bottom": (self.lx, 0.0), "tip_mid": (self.lx, 0.5 * self.ly), "tip_top": (self.lx, self.ly)}
+
+    def extra_history(self, solver):
+        out = super().extra_history(solver)
+        u = solver.probe_displacements(["tip_bottom", "tip_mid", "tip_top"])
+        d = np.array([0.0, self.ly]) + u[2] - u[0]            # deformed end section
+        angle = math.degrees(math.atan2(-d[0], d[1]))
+        last = getattr(self, "_last_rotation", 0.0)           # unwrap: a curling beam passes ±180°
+        angle += 360.0 * round((last - angle) / 360.0)
+        self._last_rotation = angle
+        out["tip_rotation"] = angle
+        out["tip_ux"], out["tip_uy"] = (u[1] * self.case.Ly).tolist()
+        return out
+
+    def history_variables(self):
+        v = super().history_variables()
+        v.update(tip_rotation=("deg", "rotation of the free end section, counter-clockwise positive"),
+                 tip_ux=("m", "x displacement of the free end at mid-height"),
+                 tip_uy=("m", "y displacement of the free end at mid-height"))
+        return v
+
+
+class Buckling(Bilayer):
+    """Both lateral edges clamped; transverse displacement of the mid-line recorded."""
+    clamped_right = True
+
+    def midline_x(self):
+        n = self.case.output["midline_points"]
+        return np.linspace(0.0, self.lx, n)
+
+    def midline_y(self):
+        return self.y_e
+
+    def extra_history(self, solver):
+        out = super().extra_history(solver)
+        pts = np.stack([self.midline_x(), np.full(self.midline_x().size, self.midline_y())], axis=1)
+        out["midline_deflection"] = solver.displacement_at(pts)[:, 1] * self.case.Ly
+        return out
+
+    def history_profiles(self):
+        return {"midline_deflection": ("x", self.midline_x() * self.case.Ly, "m",
+                                       "transverse displacement u_y along y = y_e", "m")}
