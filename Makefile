@@ -3,7 +3,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test setup benchmark clean
+.PHONY: run test setup benchmark reference clean
 
 setup: $(STAMP)
 
@@ -16,13 +16,16 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/snakemake --cores 2 --profile profiles/default
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/snakemake --cores 2
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q tests
 
 benchmark: $(STAMP)
 	$(BIN)/python benchmarks/bench_cases.py
+
+reference: $(STAMP)
+	$(BIN)/python -m lce_core.regression --write
 
 clean:
 	rm -rf results .snakemake

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 import yaml
 
@@ -31,6 +32,8 @@ def cmd_run(args):
         return EXIT_BAD_INPUT
     fields = False if args.no_fields else None
     code, _ = run_case(case, args.out, write_fields=fields)
+    if args.record_only and (Path(args.out) / "history.nc").exists():
+        return 0        # a diverged or failed run is data; its status is in history.nc
     return code
 
 
@@ -54,6 +57,28 @@ def cmd_plot(args):
     return 0
 
 
+def cmd_fit(args):
+    import dolfinx_solver  # noqa: F401
+
+    from .fit import UniaxialFit, read_data
+    from .parameters import ParameterError, load_case
+    try:
+        case = load_case(args.case)
+        data = read_data(args.data)
+    except ParameterError as exc:
+        print(f"lce: {exc}", file=sys.stderr)
+        return 2
+    fit = UniaxialFit(case, data, fit_tau=args.fit_tau)
+    branches, sol = fit.run()
+    print(f"fitted {len(branches)} branches in {fit.evaluations} model evaluations, "
+          f"rms residual {float((sol.fun**2).mean())**0.5 * fit.scale:.4g} Pa")
+    text = yaml.safe_dump({"material": {"branches": branches}}, sort_keys=False)
+    print(text)
+    if args.out:
+        Path(args.out).write_text(text)
+    return 0
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="lce", description="Electro-viscoelastic nematic LCE simulations")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -62,6 +87,8 @@ def main(argv=None):
     r.add_argument("--out", required=True, help="output directory")
     r.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a case value")
     r.add_argument("--no-fields", action="store_true", help="skip the VTX field output")
+    r.add_argument("--record-only", action="store_true",
+                   help="exit 0 whenever a history was written (sweeps: divergence is data)")
     r.set_defaults(func=cmd_run)
     s = sub.add_parser("show", help="print the resolved parameters of a case file")
     s.add_argument("case")
@@ -72,6 +99,12 @@ def main(argv=None):
     p.add_argument("--out", required=True, help="figure path (.png or .pdf)")
     p.add_argument("--label", action="append")
     p.set_defaults(func=cmd_plot)
+    f = sub.add_parser("fit", help="fit branch moduli (and τ) to uniaxial stress-stretch data")
+    f.add_argument("data", help="CSV: stretch, engineering_stress [Pa], strain_rate [1/s], theta0 [deg]")
+    f.add_argument("--case", required=True, help="case file giving the material to start from")
+    f.add_argument("--fit-tau", action="store_true", help="also fit the relaxation times")
+    f.add_argument("--out", help="write the fitted branches as a case-file fragment (YAML)")
+    f.set_defaults(func=cmd_fit)
     args = ap.parse_args(argv)
     return args.func(args)
 

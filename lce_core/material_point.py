@@ -57,7 +57,7 @@ class MaterialPoint:
         self.eta0 = float(c.eta0.value)
         self.n = npoints
 
-    def run(self, times, prescribed: dict, free, tol=1e-10, max_it=30):
+    def run(self, times, prescribed: dict, free, tol=1e-10, max_it=30, theta0=None):
         """Integrate the response over `times` [s].
 
         prescribed: component index → array (len(times), N) of values (F entries
@@ -69,8 +69,10 @@ class MaterialPoint:
         times = np.asarray(times, dtype=float)
         free = list(free)
         mu0 = self.case.material["mu0"]
-        g = np.tile(np.array([1.0, 0.0, 0.0, 1.0, 1.0, math.radians(self.case.material["theta0"])]),
-                    (self.n, 1))
+        th0 = math.radians(self.case.material["theta0"] if theta0 is None else theta0)
+        self.c.theta0.value = th0
+        g = np.tile(np.array([1.0, 0.0, 0.0, 1.0, 1.0, th0]), (self.n, 1))
+        self.viscous.reset()
         out = {k: [] for k in ("g", "stress", "psi_eq", "psi_neq", "dissipation")}
         vb = self.viscous
         F_old = to_matrix(g[:, :NV])
@@ -120,3 +122,15 @@ class MaterialPoint:
                 Fm[:, idx[0], idx[1]] -= eps
                 A[:, :NV, k] += (_kv_stress(Fp, F_old, dt, self.eta0) - _kv_stress(Fm, F_old, dt, self.eta0)) / (2 * eps)
         return S, A, psi
+
+    def uniaxial(self, stretch, strain_rate, theta0=None):
+        """Engineering stress [Pa] of homogeneous uniaxial tension (plane stress).
+
+        F11 = λ(t) = 1 + rate·t prescribed, F12 = 0 (grips prevent rotation);
+        F21, F22, F33 and θ follow from P21 = P22 = P33 = 0 and h = 0.
+        """
+        stretch = np.asarray(stretch, float)
+        times = (stretch - 1.0) / strain_rate
+        res = self.run(times, {F11: np.repeat(stretch[:, None], self.n, 1)}, free=[F21, F22, F33, THETA],
+                       theta0=theta0)
+        return res["stress"][:, 0, F11], res

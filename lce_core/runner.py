@@ -11,6 +11,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 from mpi4py import MPI
 
 from .output import history_dataset, write_history
@@ -52,9 +54,9 @@ class FieldWriter:
         self.theta = fem.Function(solver.V1, name="theta")
         self.phi = fem.Function(solver.V1, name="phi")
         self.writer = io.VTXWriter(msh.comm, str(path), [self.u, self.n, self.theta, self.phi], engine="BP4")
+        self.snapshots = [] if msh.comm.size == 1 else None   # matplotlib panels (serial runs)
 
     def write(self, t):
-        import numpy as np
         s = self.solver
         sc = s.scales
         self.u.interpolate(s.displacement())
@@ -65,6 +67,32 @@ class FieldWriter:
         self.n.x.array[1::2] = np.sin(th)
         self.phi.x.array[:] = s.w.x.array[s.phi_map] * sc.potential
         self.writer.write(t)
+        if self.snapshots is not None:
+            lv = s.setup.load_value(t)
+            self.snapshots.append((t, lv * sc.potential if s.setup.electric else lv,
+                                   self.u.x.array.reshape(-1, 2).copy(), np.degrees(th).copy()))
+
+    def write_snapshots(self, path):
+        """Deformed vertex positions and θ at the written steps, for figure panels."""
+        if not self.snapshots:
+            return
+        import xarray as xr
+        V = self.theta.function_space
+        X = V.tabulate_dof_coordinates()[:, :2] * self.solver.scales.length
+        cells = V.dofmap.list.copy()
+        if cells.shape[1] == 4:
+            cells = cells[:, [0, 1, 3, 2]]          # dolfinx quad order → polygon order
+        t, load, u, th = zip(*self.snapshots)
+        u = np.array(u)
+        ds = xr.Dataset(
+            {"x": (("snapshot", "vertex"), X[None, :, 0] + u[:, :, 0], {"units": "m", "long_name": "deformed x"}),
+             "y": (("snapshot", "vertex"), X[None, :, 1] + u[:, :, 1], {"units": "m", "long_name": "deformed y"}),
+             "theta": (("snapshot", "vertex"), np.array(th), {"units": "deg", "long_name": "director angle"}),
+             "cells": (("cell", "corner"), cells, {"long_name": "vertex indices of each cell"}),
+             "time": (("snapshot",), np.array(t), {"units": "s", "long_name": "time"}),
+             "load": (("snapshot",), np.array(load),
+                      {"units": "V" if self.solver.setup.electric else "1", "long_name": "applied load"})})
+        ds.to_netcdf(path, engine="h5netcdf")
 
     def close(self):
         self.writer.close()
@@ -85,7 +113,15 @@ def run_case(case, out_dir: str | Path, comm=MPI.COMM_WORLD, write_fields=None, 
     log = Logger(comm, out / "run.log")
     wall0 = time.perf_counter()
     log(f"case {case.case} ({case.preset}) from {case.source or '<dict>'} on {comm.size} rank(s)")
-    solver = LCESolver(case, comm=comm, log=log)
+    try:
+        solver = LCESolver(case, comm=comm, log=log)
+    except Exception as exc:  # noqa: BLE001 - a run that cannot start is recorded too
+        status = f"failed: {type(exc).__name__}: {exc}"
+        log(f"run ended before the first step: {status}")
+        if comm.rank == 0:
+            write_history(out / "history.nc", history_dataset([], case, status))
+        log.close()
+        return EXIT_FAILED, status
     log(f"setup {solver.setup_time:.1f} s (forms compiled/loaded in {solver.compile_time:.1f} s), "
         f"{solver.W.dofmap.index_map.size_global * solver.W.dofmap.index_map_bs} dofs, "
         f"{len(solver.c.branches)} Maxwell branches")
@@ -154,6 +190,7 @@ def run_case(case, out_dir: str | Path, comm=MPI.COMM_WORLD, write_fields=None, 
         if fields:
             fields.write(solver.t)
             fields.close()
+            fields.write_snapshots(out / "snapshots.nc")
         flush(status)
         log(f"{status}; {step} steps in {time.perf_counter() - wall0:.1f} s wall; history in {out / 'history.nc'}")
         log.close()

@@ -240,6 +240,9 @@ class LCESolver:
                 raise NewtonFailure("residual is not finite")
             if rnorm <= num["newton_atol"] or (it > 0 and rnorm <= num["newton_rtol"] * norms[0]):
                 return it, norms
+            # quadratic convergence that stalls within 1e3 atol has hit round-off
+            if it > 1 and rnorm <= 1e3 * num["newton_atol"] and rnorm >= 0.1 * norms[-2]:
+                return it, norms
             if it == num["newton_max_it"]:
                 break
             self.viscous.assemble_tangent()

@@ -159,71 +159,102 @@ def branch_energy(qd, c, jit_options):
                                                      c.mua_ratio, c.r, c.a0, c.ap, c.m), jit_options)
 
 
+def point_carrier(n):
+    """Quadrature data of n independent points: a strip of n cells, one point each.
+
+    Pointwise kernels depend on no geometry; evaluating all branches' points in
+    one call keeps the per-call cost of numpy and dolfinx out of the hot loop.
+    """
+    from dolfinx import mesh as dmesh
+    from mpi4py import MPI
+    msh = dmesh.create_rectangle(MPI.COMM_SELF, [np.zeros(2), np.array([float(max(n, 1)), 1.0])],
+                                 [max(n, 1), 1], dmesh.CellType.quadrilateral)
+    return QuadratureData(msh, 1)
+
+
 class ViscousBranches:
     """All Maxwell branches of the generalized Maxwell model at the quadrature points.
 
     `set_g` takes (F11, F12, F21, F22, F33, θ) at the points (from u, θ in the FE
     solver, directly in the material-point driver). `update(dt)` advances every
-    branch to that state and fills `stress` (Σ S_i) and `tangent` (Σ A_i).
+    branch to that state and fills `stress` (Σ S_i), ψ and D; `assemble_tangent`
+    fills `tangent` (Σ A_i). All branches are processed together: arrays are
+    (branch × point) stacked, B = n_branches · n_points rows.
     """
 
     def __init__(self, qd: QuadratureData, consts, branches, jit_options):
         self.qd = qd
         self.branches = list(branches)             # (μ_i/μ0, τ_i [s])
-        self.energy = branch_energy(qd, consts, jit_options)
+        self.nb = len(self.branches)
+        self.carrier = point_carrier(self.nb * qd.npoints)
+        self.energy = branch_energy(self.carrier, consts, jit_options)
         self.stress = qd.function((NG,), "S_neq")
         self.tangent = qd.function((NG, NG), "A_neq")
         self.psi = qd.function((), "psi_neq")
         self.dissipation = qd.function((), "D_neq")
-        npts = qd.npoints
-        self.g = np.tile(np.array([1.0, 0.0, 0.0, 1.0, 1.0, 0.0]), (npts, 1))
-        self.Fv = [np.tile(IDENTITY_FV, (npts, 1)) for _ in self.branches]
-        self.Fv_n = [f.copy() for f in self.Fv]
-        self._dFv_dg = [np.zeros((npts, NV, NG)) for _ in self.branches]
-        self._g_last = self.g.copy()
         self.local_iterations = 0
+        self.reset()
+
+    def reset(self):
+        """Back to the virgin state Fv(i) = I."""
+        npts = self.qd.npoints
+        self.g = np.tile(np.array([1.0, 0.0, 0.0, 1.0, 1.0, 0.0]), (npts, 1))
+        self.Fv = np.tile(IDENTITY_FV, (self.nb, npts, 1))
+        self.Fv_n = self.Fv.copy()
+        self._dFv_dg = np.zeros((self.nb, npts, NV, NG))
+        self._g_last = self.g.copy()
+        self._state = None
 
     def set_g(self, values):
         self.g = np.asarray(values).reshape(self.qd.npoints, NG)
 
-    # -- one branch -----------------------------------------------------------
+    def _branch_constants(self, dt):
+        npts = self.qd.npoints
+        mu = np.repeat([m for m, _ in self.branches], npts)
+        c = np.repeat([dt / t for _, t in self.branches], npts)
+        return mu, c
+
     # Directional derivatives are taken along all five block directions E_k at
-    # once: arrays (N, 5, 3, 3), k on axis 1.
+    # once: arrays (B, 5, 3, 3), k on axis 1.
     def _residual(self, Fv, Fv_n, c):
-        """R and ∂R/∂Fv (N,5,5) of the backward-Euler step, plus the energy data."""
-        F, theta = to_matrix(self.g[:, :NV]), self.g[:, NV]
+        """R and ∂R/∂Fv (B,5,5) of the backward-Euler step, plus the energy data."""
+        g = np.tile(self.g, (self.nb, 1))
+        F, theta = to_matrix(g[:, :NV]), g[:, NV]
         Fvm = to_matrix(Fv)
         Fvi = np.linalg.inv(Fvm)
         Fe = F @ Fvi
         psi, Pe, h, H = self.energy(Fe, theta)
         FeT = _T(Fe)
         M = FeT @ Pe
-        R = to_vector(Fvm - to_matrix(Fv_n) - c * M @ Fvm)
+        cc = c[:, None, None]
+        R = to_vector(Fvm - to_matrix(Fv_n) - cc * M @ Fvm)
         # δFv = E_k: δFe = -Fe E_k Fv^{-1}
         dFe = -(Fe[:, None] @ _BASIS[None]) @ Fvi[:, None]
         dPe = _hess_apply(H, dFe)
         dM = _T(dFe) @ Pe[:, None] + FeT[:, None] @ dPe
-        dRk = _BASIS[None] - c * (dM @ Fvm[:, None] + M[:, None] @ _BASIS[None])
-        dR = np.swapaxes(dRk[:, :, _ROWS, _COLS], 1, 2)      # (N, row, k)
+        dRk = _BASIS[None] - cc[:, None] * (dM @ Fvm[:, None] + M[:, None] @ _BASIS[None])
+        dR = np.swapaxes(dRk[:, :, _ROWS, _COLS], 1, 2)      # (B, row, k)
         return R, dR, (F, Fvm, Fvi, Fe, psi, Pe, h, H, M)
 
-    def _solve_local(self, k, dt, x0, tol=1e-12, max_it=40):
-        mu, tau = self.branches[k]
-        c = dt / tau
+    def _solve_local(self, x0, c, tol=1e-12, max_it=40):
         x = x0
+        Fv_n = self.Fv_n.reshape(-1, NV)
         for it in range(max_it):
-            R, dR, data = self._residual(x, self.Fv_n[k], c)
+            R, dR, data = self._residual(x, Fv_n, c)
             err = float(np.max(np.abs(R))) if R.size else 0.0
             if err < tol:
                 self.local_iterations += it
                 return x, dR, data
-            x = x - np.linalg.solve(dR, R[..., None])[..., 0]
-        raise LocalUpdateError(f"branch {k}: backward-Euler update did not converge (|R| = {err:.2e})")
+            with np.errstate(all="ignore"):
+                x = x - np.linalg.solve(dR, R[..., None])[..., 0]
+        raise LocalUpdateError(f"backward-Euler update of the Maxwell branches did not converge (|R| = {err:.2e})")
 
-    def _branch_tangent(self, mu, c, dR, data):
-        """Condensed A_i and dFv/dg from the converged local state."""
+    def _tangent(self, mu, c, dR, data):
+        """Condensed A (per branch row) and dFv/dg from the converged local state."""
         F, Fvm, Fvi, Fe, psi, Pe, h, H, M = data
         n = F.shape[0]
+        m3 = mu[:, None, None]
+        cc = c[:, None, None, None]
         FviT = _T(Fvi)[:, None]
         HtF = H[:, NV, :NV]
         dSdg = np.empty((n, NG, NG))
@@ -232,23 +263,26 @@ class ViscousBranches:
         # δF = E_k: δFe = E_k Fv^{-1}
         dFe = _BASIS[None] @ Fvi[:, None]
         dPe = _hess_apply(H, dFe)
-        dSdg[:, :NV, :NV] = mu * _cols(dPe @ FviT)
-        dSdg[:, NV, :NV] = mu * np.einsum("na,nka->nk", HtF, dFe[:, :, _ROWS, _COLS])
+        dSdg[:, :NV, :NV] = m3 * _cols(dPe @ FviT)
+        dSdg[:, NV, :NV] = mu[:, None] * np.einsum("na,nka->nk", HtF, dFe[:, :, _ROWS, _COLS])
         dM = _T(dFe) @ Pe[:, None] + _T(Fe)[:, None] @ dPe
-        dRdg[:, :, :NV] = _cols(-c * dM @ Fvm[:, None])
+        dRdg[:, :, :NV] = _cols(-cc * dM @ Fvm[:, None])
         # δFv = E_k: δFe = -Fe E_k Fv^{-1}, δFv^{-1} = -Fv^{-1} E_k Fv^{-1}
         dFe = -(Fe[:, None] @ _BASIS[None]) @ Fvi[:, None]
         dFvi = -(Fvi[:, None] @ _BASIS[None]) @ Fvi[:, None]
         dPe = _hess_apply(H, dFe)
-        dSdv[:, :NV, :] = mu * _cols(dPe @ FviT + Pe[:, None] @ _T(dFvi))
-        dSdv[:, NV, :] = mu * np.einsum("na,nka->nk", HtF, dFe[:, :, _ROWS, _COLS])
+        dSdv[:, :NV, :] = m3 * _cols(dPe @ FviT + Pe[:, None] @ _T(dFvi))
+        dSdv[:, NV, :] = mu[:, None] * np.einsum("na,nka->nk", HtF, dFe[:, :, _ROWS, _COLS])
         # δθ
         dPe = to_matrix(H[:, :NV, NV])
-        dSdg[:, :NV, NV] = mu * to_vector(dPe @ _T(Fvi))
+        dSdg[:, :NV, NV] = mu[:, None] * to_vector(dPe @ _T(Fvi))
         dSdg[:, NV, NV] = mu * H[:, NV, NV]
-        dRdg[:, :, NV] = to_vector(-c * (_T(Fe) @ dPe) @ Fvm)
+        dRdg[:, :, NV] = to_vector(-c[:, None, None] * (_T(Fe) @ dPe) @ Fvm)
         dFv_dg = -np.linalg.solve(dR, dRdg)
         return dSdg + dSdv @ dFv_dg, dFv_dg
+
+    def _sum_branches(self, a):
+        return a.reshape(self.nb, self.qd.npoints, *a.shape[1:]).sum(axis=0)
 
     def update(self, dt):
         """Advance all branches to the current g over Δt; fill stress, ψ and D.
@@ -256,52 +290,45 @@ class ViscousBranches:
         The tangent is formed only when asked for (`assemble_tangent`), so the
         last, converged Newton iteration does not pay for it.
         """
-        npts = self.qd.npoints
-        S = np.zeros((npts, NG))
-        psi = np.zeros(npts)
-        diss = np.zeros(npts)
+        mu, c = self._branch_constants(dt)
+        # Predictor from the last tangent: the local Newton starts O(|Δg|²) off.
         dg = self.g - self._g_last
-        self._states = []
-        for k, (mu, tau) in enumerate(self.branches):
-            c = dt / tau
-            # Predictor from the last tangent: the local Newton starts O(|Δg|²) off.
-            x0 = self.Fv[k] + np.einsum("nab,nb->na", self._dFv_dg[k], dg)
-            x, dR, data = self._solve_local(k, dt, x0)
-            self.Fv[k] = x
-            F, Fvm, Fvi, Fe, psi_k, Pe, h, H, M = data
-            S[:, :NV] += mu * to_vector(Pe @ _T(Fvi))          # ∂ψ_i/∂F = P_e Fv^{-T}
-            S[:, NV] += mu * h
-            psi += mu * psi_k
-            if dt > 0:      # M : Lv with the discrete Lv = (Fv - Fv_n)/Δt Fv^{-1} (eqs 14, 51)
-                Lv = (Fvm - to_matrix(self.Fv_n[k])) @ Fvi / dt
-                diss += mu * np.einsum("nij,nij->n", M, Lv)
-            self._states.append((mu, c, dR, data))
+        x0 = (self.Fv + np.einsum("bnag,ng->bna", self._dFv_dg, dg)).reshape(-1, NV)
+        x, dR, data = self._solve_local(x0, c)
+        self.Fv = x.reshape(self.nb, -1, NV)
+        F, Fvm, Fvi, Fe, psi_k, Pe, h, H, M = data
+        S = np.empty((x.shape[0], NG))
+        S[:, :NV] = mu[:, None] * to_vector(Pe @ _T(Fvi))      # ∂ψ_i/∂F = P_e Fv^{-T}
+        S[:, NV] = mu * h
+        diss = np.zeros(x.shape[0])
+        if dt > 0:      # M : Lv with the discrete Lv = (Fv - Fv_n)/Δt Fv^{-1} (eqs 14, 51)
+            Lv = (Fvm - to_matrix(self.Fv_n.reshape(-1, NV))) @ Fvi / dt
+            diss = mu * np.einsum("nij,nij->n", M, Lv)
+        self._state = (mu, c, dR, data)
         self._g_last = self.g.copy()
-        self.qd.write(self.stress, S)
-        self.qd.write(self.psi, psi)
-        self.qd.write(self.dissipation, diss)
+        self.qd.write(self.stress, self._sum_branches(S))
+        self.qd.write(self.psi, self._sum_branches(mu * psi_k))
+        self.qd.write(self.dissipation, self._sum_branches(diss))
 
     def assemble_tangent(self):
         """Σ_i A_i at the state of the last `update` into `tangent`."""
-        A = np.zeros((self.qd.npoints, NG, NG))
-        for k, (mu, c, dR, data) in enumerate(self._states):
-            Ak, self._dFv_dg[k] = self._branch_tangent(mu, c, dR, data)
-            A += Ak
-        self.qd.write(self.tangent, A)
+        A, dFv_dg = self._tangent(*self._state)
+        self._dFv_dg = dFv_dg.reshape(self.nb, -1, NV, NG)
+        self.qd.write(self.tangent, self._sum_branches(A))
 
     def commit(self):
         """Accept the step: Fv_n ← Fv."""
-        self.Fv_n = [f.copy() for f in self.Fv]
+        self.Fv_n = np.array(self.Fv, copy=True)
 
     def rollback(self):
         """Reject the step: Fv ← Fv_n (the predictor restarts from the last accepted state)."""
-        self.Fv = [f.copy() for f in self.Fv_n]
-        self._dFv_dg = [np.zeros_like(d) for d in self._dFv_dg]
+        self.Fv = np.array(self.Fv_n, copy=True)
+        self._dFv_dg = np.zeros_like(self._dFv_dg)
 
     def max_det_drift(self):
         """max |det Fv - 1| over branches and points (isochoric flow check)."""
-        out = 0.0
-        for f in self.Fv_n:
-            det = (f[:, 0] * f[:, 3] - f[:, 1] * f[:, 2]) * f[:, 4]
-            out = max(out, float(np.max(np.abs(det - 1.0))) if det.size else 0.0)
-        return out
+        f = np.asarray(self.Fv_n).reshape(-1, NV)
+        if not f.size:
+            return 0.0
+        det = (f[:, 0] * f[:, 3] - f[:, 1] * f[:, 2]) * f[:, 4]
+        return float(np.max(np.abs(det - 1.0)))

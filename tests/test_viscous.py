@@ -21,7 +21,7 @@ def test_condensed_tangent_equals_finite_differences_of_the_updated_stress(point
     rng = np.random.default_rng(3)
     g0 = np.tile([1.0, 0.0, 0.0, 1.0, 1.0, 0.1], (3, 1)) + 0.15 * rng.uniform(-1, 1, (3, NG))
     dt = 0.7
-    vb.Fv_n = [f + 0.05 * rng.uniform(-1, 1, f.shape) for f in vb.Fv_n]
+    vb.Fv_n = vb.Fv_n + 0.05 * rng.uniform(-1, 1, vb.Fv_n.shape)
     vb.rollback()
 
     def stress(g):
@@ -40,8 +40,7 @@ def test_condensed_tangent_equals_finite_differences_of_the_updated_stress(point
         gm[:, k] -= eps
         fd = (stress(gp) - stress(gm)) / (2 * eps)
         assert np.allclose(A[:, :, k], fd, rtol=1e-6, atol=1e-6 * np.abs(A).max()), f"column {k}"
-    vb.Fv_n = [np.tile([1.0, 0, 0, 1.0, 1.0], (3, 1)) for _ in vb.Fv_n]
-    vb.rollback()
+    vb.reset()
 
 
 def test_small_shear_relaxes_at_the_backward_euler_rate_of_the_dashpot_law():

@@ -1,0 +1,31 @@
+# Parameter-study workflow for the electro-viscoelastic LCE solver.
+#   snakemake --cores 2                              quick default sweep (config/config.yaml)
+#   snakemake --cores 2 --configfile config/paper.yaml   every sweep behind the paper's figures
+#   snakemake --report results/report.html           HTML report with figures and thresholds
+from snakemake.utils import min_version, validate
+
+min_version("9.0")
+
+
+configfile: "config/config.yaml"
+
+
+validate(config, "workflow/schemas/config.schema.yaml")
+
+
+report: "workflow/report/workflow.rst"
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/simulate.smk"
+include: "workflow/rules/aggregate.smk"
+include: "workflow/rules/figures.smk"
+
+
+rule all:
+    input:
+        f"{RES}/thresholds.csv",
+        expand(f"{RES}/datasets/{{sweep}}.nc", sweep=list(SWEEPS)),
+        expand(f"{RES}/figures/{{figure}}.png", figure=list(config["figures"])),
+        expand(f"{RES}/figures/{{snap}}.png", snap=list(config.get("snapshots", {}))),
+    default_target: True

@@ -1,0 +1,66 @@
+# Quick default sweep: every case type on coarse meshes (about 10 minutes on 2 cores).
+# config/paper.yaml holds the full sweeps behind the paper's figures.
+results: results
+ranks: 1                  # MPI ranks per simulation
+voltage_points: 121       # points of the common load axis in the datasets
+
+sweeps:
+  freedericksz_theta0:
+    case: config/cases/freedericksz-published.yaml
+    set: {loading.phi_max: 10000.0, loading.steps: 125}
+    grid: {material.theta0: [5.0, 30.0, 45.0, 60.0]}
+  freedericksz_r:
+    case: config/cases/freedericksz-published.yaml
+    set: {loading.phi_max: 10000.0, loading.steps: 125}
+    grid: {material.r: [1.5, 1.9, 2.3]}
+  freedericksz_rate:
+    case: config/cases/freedericksz-published.yaml
+    set: {loading.phi_max: 10000.0, loading.steps: 125}
+    grid: {loading.rate: [10.0, 1.0, 0.1, 0.01]}
+  bending_rate:
+    case: config/cases/bending-published.yaml
+    set: {geometry.nx: 40, geometry.ny: 4, geometry.cell: quadrilateral, loading.steps: 60, loading.phi_max: 4500.0}
+    grid: {loading.rate: [1.0, 0.1]}
+  buckling_r:
+    case: config/cases/buckling-published.yaml
+    set: {geometry.nx: 40, geometry.ny: 4, loading.steps: 60}
+    grid: {material.r: [1.5, 2.1]}
+  uniaxial:
+    case: config/cases/uniaxial-paper.yaml
+    set: {loading.steps: 30, geometry.nx: 10, geometry.ny: 2}
+    grid: {material.theta0: [0.0, 45.0], loading.strain_rate: [0.1, 0.01]}
+
+figures:
+  fig5_uniaxial:
+    kind: stress_stretch
+    sweeps: [uniaxial]
+    title: "Uniaxial tension (Fig 5)"
+  fig7_freedericksz:
+    kind: voltage_response
+    sweeps: [freedericksz_theta0, freedericksz_r]
+    title: "Fréedericksz transition: θ0 and r (Fig 7)"
+  fig8_freedericksz_rate:
+    kind: voltage_response
+    sweeps: [freedericksz_rate]
+    title: "Fréedericksz transition: ramp rate (Fig 8)"
+  fig11_bending_rate:
+    kind: voltage_response
+    sweeps: [bending_rate]
+    responses: [lambda1, theta, tip_rotation]
+    title: "Bilayer bending: ramp rate (Fig 11)"
+  fig13_buckling:
+    kind: voltage_response
+    sweeps: [buckling_r]
+    responses: [lambda1, theta, midline_amplitude]
+    title: "Clamped-clamped buckling: r (Fig 13)"
+
+snapshots:
+  fig6_freedericksz_snapshots:
+    sweep: freedericksz_theta0
+    run: theta0~5
+    loads: [0.0, 3.5, 4.5, 5.5, 7.0, 8.2]
+    title: "Fréedericksz transition and thinning, θ0 = 5° (Fig 6)"
+  fig9_bending_snapshots:
+    sweep: bending_rate
+    run: rate~1
+    title: "Bilayer bending, rate 1 (Fig 9)"

@@ -1,0 +1,56 @@
+# Every sweep behind the paper's figures, on the published meshes and steps.
+#   snakemake --cores 2 --configfile config/paper.yaml
+results: results/paper
+ranks: 1
+voltage_points: 201
+
+sweeps:
+  fig7_theta0:
+    case: config/cases/freedericksz-published.yaml
+    grid: {material.theta0: [5.0, 30.0, 45.0, 60.0]}
+  fig7_r:
+    case: config/cases/freedericksz-published.yaml
+    grid: {material.r: [1.5, 1.7, 1.9, 2.1, 2.3]}
+  fig8_rate:
+    case: config/cases/freedericksz-published.yaml
+    grid: {loading.rate: [10.0, 1.0, 0.1, 0.01]}
+  fig10_r:
+    case: config/cases/bending-published.yaml
+    grid: {material.r: [1.5, 1.7, 1.9, 2.1, 2.3]}
+  fig10_theta0:
+    case: config/cases/bending-published.yaml
+    grid: {material.theta0: [5.0, 30.0, 45.0, 60.0]}
+  fig11_rate:
+    case: config/cases/bending-published.yaml
+    grid: {loading.rate: [10.0, 1.0, 0.1, 0.01]}
+  fig13_r:
+    case: config/cases/buckling-published.yaml
+    grid: {material.r: [1.5, 1.7, 1.9, 2.1, 2.3]}
+  fig13_theta0:
+    case: config/cases/buckling-published.yaml
+    grid: {material.theta0: [5.0, 30.0, 45.0, 60.0]}
+  fig15_rate:
+    case: config/cases/buckling-published.yaml
+    grid: {loading.rate: [10.0, 1.0, 0.1, 0.01]}
+  fig16_rate:
+    case: config/cases/buckling-mode2.yaml
+    grid: {loading.rate: [10.0, 1.0, 0.1, 0.01]}
+  fig5_uniaxial:
+    case: config/cases/uniaxial-paper.yaml
+    grid: {material.theta0: [0.0, 30.0, 45.0, 60.0], loading.strain_rate: [0.1, 0.01, 0.001]}
+
+figures:
+  fig5_uniaxial: {kind: stress_stretch, sweeps: [fig5_uniaxial], title: "Uniaxial tension (Fig 5)"}
+  fig7_freedericksz: {kind: voltage_response, sweeps: [fig7_theta0, fig7_r], title: "Fig 7"}
+  fig8_freedericksz_rate: {kind: voltage_response, sweeps: [fig8_rate], title: "Fig 8"}
+  fig10_bending: {kind: voltage_response, sweeps: [fig10_r, fig10_theta0], responses: [lambda1, tip_rotation], title: "Fig 10"}
+  fig11_bending_rate: {kind: voltage_response, sweeps: [fig11_rate], title: "Fig 11"}
+  fig13_buckling: {kind: voltage_response, sweeps: [fig13_r, fig13_theta0], responses: [lambda1, midline_amplitude], title: "Fig 13"}
+  fig15_buckling_rate: {kind: voltage_response, sweeps: [fig15_rate], title: "Fig 15"}
+  fig16_buckling_rate: {kind: voltage_response, sweeps: [fig16_rate], title: "Fig 16"}
+
+snapshots:
+  fig6_snapshots: {sweep: fig7_theta0, run: theta0~5, loads: [0.0, 3.5, 4.5, 5.5, 7.0, 8.2], title: "Fig 6"}
+  fig9_snapshots: {sweep: fig11_rate, run: rate~1, title: "Fig 9"}
+  fig12_snapshots: {sweep: fig15_rate, run: rate~1, title: "Fig 12"}
+  fig14_snapshots: {sweep: fig16_rate, run: rate~10, title: "Fig 14"}

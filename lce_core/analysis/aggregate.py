@@ -1,0 +1,123 @@
+"""Collect per-run histories of a sweep into one xarray Dataset and a tidy threshold table."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from . import thresholds as th
+
+RESPONSES = ("lambda1", "theta", "principal_stretch", "tip_rotation", "engineering_stress",
+             "midline_amplitude")
+
+
+def load_history(path) -> xr.Dataset:
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        ds = ds.load()
+    if "midline_deflection" in ds:
+        amp = np.abs(ds["midline_deflection"]).max("x")
+        ds["midline_amplitude"] = amp.assign_attrs(units="m", long_name="max |u_y| along the mid-line")
+    return ds
+
+
+def load_axis(ds: xr.Dataset) -> str:
+    return "phi" if "phi" in ds else "stretch"
+
+
+def run_thresholds(ds: xr.Dataset) -> dict:
+    """Threshold quantities of one run (voltages in kV)."""
+    out = {"status": ds.attrs.get("status", ""), "steps": int(ds.sizes.get("time", 0))}
+    if ds.sizes.get("time", 0) < 2:
+        return out
+    case = ds.attrs.get("case_type")
+    axis = load_axis(ds)
+    x = ds[axis].values / (1e3 if axis == "phi" else 1.0)
+    out["final_load"] = float(x[-1])
+    if case in ("freedericksz", "bending", "buckling"):
+        theta0 = float(json.loads(ds.attrs["parameters_json"])["material.theta0"])
+        for k, v in th.freedericksz_thresholds(x, ds["theta"].values, theta0).items():
+            out[f"freedericksz_{k}_kV"] = v
+    if case == "buckling":
+        amp = ds["midline_amplitude"].values
+        out["buckling_critical_kV"] = th.slope_change(x, amp)
+        mode, coef = th.buckling_mode(ds["x"].values, ds["midline_deflection"].values[-1])
+        out["buckling_mode"] = mode
+        out["mode_coefficients"] = ";".join(f"{c:.3f}" for c in coef)
+        out["max_deflection_over_Ly"] = float(amp[-1] / (ds.attrs["param_geometry_Lx"]
+                                                          / ds.attrs["param_geometry_aspect_ratio"]))
+    if case == "bending":
+        turns = th.direction_changes(x, ds["tip_rotation"].values)
+        out["rotation_reversals_kV"] = ";".join(f"{v:.3f}" for v in turns)
+        out["n_rotation_reversals"] = len(turns)
+    if case == "uniaxial":
+        out["stress_at_final_stretch_Pa"] = float(ds["engineering_stress"].values[-1])
+    return out
+
+
+def aggregate(sweep: str, runs: list[dict], paths: list, n_points: int = 121):
+    """Dataset of one sweep (dims: sweep axes × load axis, plus raw histories) and its table."""
+    hist = [load_history(p) for p in paths]
+    axes = list(runs[0]["params"]) if runs else []
+    axis_values = {a: sorted({r["params"][a] for r in runs}) for a in axes}
+    valid = [h for h in hist if h.sizes.get("time", 0) > 1]
+    load = load_axis(valid[0]) if valid else "phi"
+    lmax = max(float(h[load].values.max()) for h in valid) if valid else 1.0
+    lmin = 0.0 if load == "phi" else 1.0
+    grid = np.linspace(lmin, lmax, n_points)
+    shape = [len(axis_values[a]) for a in axes] + [n_points]
+    data = {}
+    for name in RESPONSES:
+        if not any(name in h for h in hist):
+            continue
+        arr = np.full(shape, np.nan)
+        for r, h in zip(runs, hist):
+            if name not in h or h.sizes.get("time", 0) < 2:
+                continue
+            idx = tuple(axis_values[a].index(r["params"][a]) for a in axes)
+            x, y = h[load].values, h[name].values
+            arr[idx] = np.interp(grid, x, y, left=np.nan, right=np.nan)
+        ref = next(h for h in hist if name in h)
+        data[name] = (axes + [load], arr, dict(ref[name].attrs))
+    coords = {a: (a, axis_values[a]) for a in axes}
+    ref_attrs = valid[0][load].attrs if valid else {}
+    coords[load] = (load, grid, dict(ref_attrs))
+    ds = xr.Dataset(data, coords=coords)
+    # raw per-run histories, padded to the longest run
+    nmax = max((h.sizes.get("time", 0) for h in hist), default=0)
+    ids = [r["id"] for r in runs]
+    for name in ("time", load, "lambda1", "theta"):
+        raw = np.full((len(runs), nmax), np.nan)
+        for i, h in enumerate(hist):
+            if name in h.variables and h.sizes.get("time", 0):
+                raw[i, :h.sizes["time"]] = h[name].values
+        attrs = dict(hist[0][name].attrs) if name in hist[0].variables else {}
+        attrs["long_name"] = "raw history: " + attrs.get("long_name", name)
+        ds[f"raw_{name}"] = (("run", "step"), raw, attrs)
+    ds = ds.assign_coords(run=("run", ids))
+    ds["status"] = (("run",), np.array([h.attrs.get("status", "") for h in hist], dtype=object),
+                    {"long_name": "final status of each run"})
+    for a in axes:
+        ds[f"run_{a}"] = (("run",), np.array([r["params"][a] for r in runs]), {"long_name": f"{a} of each run"})
+    rows = []
+    for r, h in zip(runs, hist):
+        row = {"sweep": sweep, "run": r["id"], "case": h.attrs.get("case_type", "")}
+        row.update(r["params"])
+        row.update(run_thresholds(h))
+        rows.append(row)
+    table = pd.DataFrame(rows)
+    ds.attrs = {"sweep": sweep, "title": f"sweep {sweep}", "axes": json.dumps(axes),
+                "code_version": hist[0].attrs.get("code_version", "") if hist else "",
+                "case_file": hist[0].attrs.get("case_file", "") if hist else "",
+                "thresholds_json": table.to_json(orient="records")}
+    return ds, table
+
+
+def write_dataset(ds: xr.Dataset, path):
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".part")
+    ds.to_netcdf(tmp, engine="h5netcdf", invalid_netcdf=True)
+    tmp.replace(path)

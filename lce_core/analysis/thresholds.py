@@ -1,0 +1,103 @@
+"""Thresholds and modes from response curves (numpy only, no dolfinx).
+
+Algorithms (each tested on synthetic curves in tests/test_analysis.py):
+
+- Fréedericksz transition, from θ(φ) with initial angle θ0 and target 90°:
+  onset where θ - θ0 first exceeds `onset_fraction` (5 %) of 90° - θ0;
+  mid-transition where θ first reaches (θ0 + 90°)/2; completion where it first
+  reaches θ0 + `complete_fraction` (95 %) of 90° - θ0. Crossings are linearly
+  interpolated between recorded steps; NaN if never reached.
+- Buckling critical voltage, from a response r(φ) (the mid-line amplitude
+  max|u_y|): the abrupt change of slope, i.e. the first φ where the slope
+  dr/dφ exceeds `factor` times the median slope over the first `ref_fraction`
+  of the curve (and the response has grown past 1 % of its final value).
+- Buckling mode: the mid-line deflection w(x) of a clamped-clamped beam is
+  projected on the clamped-clamped beam eigenmodes (Euler-Bernoulli); the mode
+  number is the one with the largest normalized coefficient.
+- Bending reversals: voltages where the tip rotation changes direction, i.e.
+  interior extrema of rotation(φ) whose swing on both sides exceeds `min_swing`.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def first_crossing(x, y, level):
+    """Smallest x where y first reaches `level` from below (linear interpolation)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    above = np.nonzero(y >= level)[0]
+    if above.size == 0:
+        return float("nan")
+    i = above[0]
+    if i == 0:
+        return float(x[0])
+    x0, x1, y0, y1 = x[i - 1], x[i], y[i - 1], y[i]
+    return float(x0 + (level - y0) * (x1 - x0) / (y1 - y0))
+
+
+def freedericksz_thresholds(phi, theta, theta0, onset_fraction=0.05, complete_fraction=0.95):
+    """Onset, mid-transition and completion voltages (units of `phi`) from θ(φ) [deg]."""
+    span = 90.0 - theta0
+    dtheta = np.asarray(theta, float) - theta0
+    return {"onset": first_crossing(phi, dtheta, onset_fraction * span),
+            "mid": first_crossing(phi, dtheta, 0.5 * span),
+            "complete": first_crossing(phi, dtheta, complete_fraction * span)}
+
+
+def slope_change(phi, response, factor=5.0, ref_fraction=0.3):
+    """φ where the response slope first exceeds `factor` × its early median slope."""
+    phi, r = np.asarray(phi, float), np.abs(np.asarray(response, float))
+    if phi.size < 5:
+        return float("nan")
+    slope = np.gradient(r, phi)
+    n_ref = max(3, int(ref_fraction * phi.size))
+    ref = np.median(np.abs(slope[1:n_ref]))
+    scale = max(ref, 1e-12 * (np.abs(r).max() / max(np.ptp(phi), 1e-300)))
+    grown = r >= 0.01 * np.abs(r).max()
+    hit = np.nonzero((np.abs(slope) > factor * scale) & grown & (np.arange(phi.size) >= n_ref))[0]
+    return float(phi[hit[0]]) if hit.size else float("nan")
+
+
+_BETA_L = np.array([4.730040745, 7.853204624, 10.995607838, 14.137165491, 17.278759657])
+
+
+def clamped_modes(x, length, n_modes=4):
+    """Clamped-clamped Euler-Bernoulli beam eigenmodes sampled at x (n_modes, len(x))."""
+    s = np.asarray(x, float) / length
+    modes = []
+    for bl in _BETA_L[:n_modes]:
+        sigma = (np.cosh(bl) - np.cos(bl)) / (np.sinh(bl) - np.sin(bl))
+        z = bl * s
+        modes.append(np.cosh(z) - np.cos(z) - sigma * (np.sinh(z) - np.sin(z)))
+    return np.array(modes)
+
+
+def buckling_mode(x, w, n_modes=4):
+    """Mode number (1-based) and normalized coefficients of w(x) on clamped-clamped modes."""
+    x, w = np.asarray(x, float), np.asarray(w, float)
+    if not np.any(np.abs(w) > 0):
+        return 0, np.zeros(n_modes)
+    length = x[-1] - x[0]
+    modes = clamped_modes(x - x[0], length, n_modes)
+    coef = np.array([np.trapezoid(w * m, x) / np.sqrt(np.trapezoid(m * m, x)) for m in modes])
+    coef /= np.sqrt(np.trapezoid(w * w, x))
+    return int(np.argmax(np.abs(coef)) + 1), coef
+
+
+def direction_changes(phi, rotation, min_swing=1.0):
+    """Voltages where rotation(φ) turns (interior extrema with swings ≥ min_swing)."""
+    phi, r = np.asarray(phi, float), np.asarray(rotation, float)
+    out = []
+    i_ext, direction = 0, 0
+    for i in range(1, r.size):
+        if direction >= 0 and r[i] > r[i_ext]:
+            i_ext, direction = i, 1 if r[i] - r[0] >= min_swing or direction == 1 else direction
+        elif direction <= 0 and r[i] < r[i_ext]:
+            i_ext, direction = i, -1 if r[0] - r[i] >= min_swing or direction == -1 else direction
+        if direction == 1 and r[i_ext] - r[i] >= min_swing:
+            out.append(float(phi[i_ext]))
+            direction, i_ext = -1, i
+        elif direction == -1 and r[i] - r[i_ext] >= min_swing:
+            out.append(float(phi[i_ext]))
+            direction, i_ext = 1, i
+    return out

@@ -1,0 +1,117 @@
+"""Paper figures from sweep datasets and run snapshots (seaborn/matplotlib).
+
+Axes follow the paper: voltage [kV] on the vertical axis against λ1 or θ [deg];
+legends name the swept parameter. Every figure is written as PNG and PDF.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import seaborn as sns  # noqa: E402
+import xarray as xr  # noqa: E402
+from matplotlib.collections import PolyCollection  # noqa: E402
+
+LABELS = {"lambda1": r"$\lambda_1$", "theta": r"$\theta$ [deg]", "principal_stretch": r"largest principal stretch",
+          "tip_rotation": "tip rotation [deg]", "midline_amplitude": r"max $|u_y|$ on mid-line [m]"}
+AXIS_LABELS = {"theta0": r"$\theta_0$ [deg]", "r": "r", "rate": r"$\dot{\tilde\phi}$ [1/s]",
+               "strain_rate": r"$\dot\lambda$ [1/s]", "electrode_height": r"$y_e/L_y$",
+               "aspect_ratio": r"$L_x/L_y$"}
+
+
+def _save(fig, out):
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out.with_suffix(".png"), dpi=150)
+    fig.savefig(out.with_suffix(".pdf"))
+    plt.close(fig)
+
+
+def voltage_response(datasets: dict, out, responses=("theta", "lambda1"), title=""):
+    """One row per sweep; one panel per response with voltage [kV] vertical."""
+    sns.set_theme(style="whitegrid", context="paper")
+    fig, axes = plt.subplots(len(datasets), len(responses), figsize=(4.2 * len(responses), 3.4 * len(datasets)),
+                             squeeze=False, sharey="row")
+    for row, (name, ds) in enumerate(datasets.items()):
+        axis = json.loads(ds.attrs["axes"])[0]
+        values = ds[f"run_{axis}"].values
+        palette = sns.color_palette("viridis", len(values))
+        for col, resp in enumerate(responses):
+            ax = axes[row, col]
+            raw = ds["raw_phi"].values / 1e3
+            for i, v in enumerate(values):
+                if resp in ("lambda1", "theta"):
+                    y = ds[f"raw_{resp}"].values[i]
+                    ax.plot(y, raw[i], color=palette[i], label=f"{v:g}")
+                elif resp in ds:
+                    ax.plot(ds[resp].isel({axis: list(ds[axis].values).index(v)}).values,
+                            ds["phi"].values / 1e3, color=palette[i], label=f"{v:g}")
+            ax.set_xlabel(LABELS.get(resp, resp))
+            ax.set_ylabel(r"$\phi$ [kV]")
+            ax.set_title(f"({chr(97 + row * len(responses) + col)}) {name}", fontsize=9)
+        axes[row, -1].legend(title=AXIS_LABELS.get(axis, axis), fontsize=7, title_fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    _save(fig, out)
+
+
+def stress_stretch(ds: xr.Dataset, out, title=""):
+    """Uniaxial engineering stress [MPa] against stretch: panel per θ0, colour by rate."""
+    sns.set_theme(style="whitegrid", context="paper")
+    axes_names = json.loads(ds.attrs["axes"])
+    th0 = ds["theta0"].values if "theta0" in axes_names else [None]
+    fig, axes = plt.subplots(1, len(th0), figsize=(3.6 * len(th0), 3.2), squeeze=False, sharey=True)
+    for j, t0 in enumerate(th0):
+        ax = axes[0, j]
+        sub = ds.sel(theta0=t0) if t0 is not None else ds
+        rates = sub["strain_rate"].values if "strain_rate" in sub.dims else [None]
+        pal = sns.color_palette("rocket", len(rates))
+        for i, rate in enumerate(rates):
+            s = sub.sel(strain_rate=rate) if rate is not None else sub
+            ax.plot(ds["stretch"].values, s["engineering_stress"].values / 1e6, color=pal[i],
+                    label=f"{rate:g} 1/s" if rate is not None else None)
+        ax.set_xlabel(r"stretch $\lambda$")
+        ax.set_title(rf"$\theta_0$ = {t0:g}°" if t0 is not None else "", fontsize=9)
+        if rates[0] is not None:
+            ax.legend(fontsize=7)
+    axes[0, 0].set_ylabel("engineering stress [MPa]")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    _save(fig, out)
+
+
+def snapshots(path, out, loads=None, n_panels=6, glyphs=400, title=""):
+    """Deformed body coloured by θ with director glyphs at chosen loads (Figs 6, 9, 12, 14)."""
+    ds = xr.open_dataset(path, engine="h5netcdf").load()
+    sel = (np.unique(np.linspace(0, ds.sizes["snapshot"] - 1, n_panels).round().astype(int)) if loads is None
+           else [int(np.argmin(np.abs(ds["load"].values - v))) for v in loads])
+    cells = ds["cells"].values
+    fig, axes = plt.subplots(len(sel), 1, figsize=(7.0, 1.3 * len(sel) + 0.6), squeeze=False)
+    norm = plt.Normalize(0.0, 180.0)
+    for ax, k in zip(axes[:, 0], sel):
+        x, y, t = ds["x"].values[k] * 1e3, ds["y"].values[k] * 1e3, ds["theta"].values[k]
+        polys = np.stack([x[cells], y[cells]], axis=-1)
+        pc = PolyCollection(polys, array=t[cells].mean(axis=1), cmap="twilight", norm=norm, edgecolor="none")
+        ax.add_collection(pc)
+        step = max(1, len(cells) // glyphs)
+        cx, cy, ct = x[cells].mean(1)[::step], y[cells].mean(1)[::step], np.radians(t[cells].mean(1)[::step])
+        ax.quiver(cx, cy, np.cos(ct), np.sin(ct), headwidth=0, headlength=0, headaxislength=0, pivot="mid",
+                  scale=60, width=0.002, color="k")
+        ax.set_aspect("equal")
+        ax.autoscale_view()
+        unit = "kV" if ds["load"].attrs.get("units") == "V" else ""
+        val = ds["load"].values[k] / (1e3 if unit else 1.0)
+        ax.set_title(f"{val:.2f} {unit}", fontsize=8)
+        ax.set_xlabel("x [mm]", fontsize=7)
+        ax.tick_params(labelsize=6)
+    fig.colorbar(pc, ax=axes[:, 0].tolist(), label=r"$\theta$ [deg]", shrink=0.6)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    _save(fig, out)

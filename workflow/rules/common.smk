@@ -1,0 +1,44 @@
+# Run table, config checks and helpers shared by all rules.
+import shlex
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(workflow.basedir)))
+from lce_core.parameters import ParameterError, load_case  # noqa: E402
+from lce_core.sweeps import overrides_args, run_table  # noqa: E402
+
+RES = config["results"]
+SWEEPS = config["sweeps"]
+RUNS = run_table(config)
+
+
+def _check_runs():
+    """Resolve every run's case now: a bad key or value stops the workflow before any job."""
+    for sweep, runs in RUNS.items():
+        case_file = SWEEPS[sweep]["case"]
+        for rid, run in runs.items():
+            try:
+                load_case(case_file, run["overrides"])
+            except ParameterError as exc:
+                raise WorkflowError(f"config sweeps.{sweep} (run {rid}): {exc}") from None
+    for name, fig in config["figures"].items():
+        for sw in fig["sweeps"]:
+            if sw not in SWEEPS:
+                raise WorkflowError(f"config figures.{name}.sweeps names unknown sweep {sw!r}; "
+                                    f"known: {', '.join(SWEEPS)}")
+    for name, snap in config.get("snapshots", {}).items():
+        if snap["sweep"] not in RUNS or snap["run"] not in RUNS[snap["sweep"]]:
+            raise WorkflowError(f"config snapshots.{name}: no run {snap['run']!r} in sweep {snap['sweep']!r}")
+
+
+_check_runs()
+
+
+wildcard_constraints:
+    sweep="[^/]+",
+    run="[^/]+",
+    figure="[^/]+",
+
+
+def histories(sweep):
+    return [f"{RES}/runs/{sweep}/{rid}/history.nc" for rid in RUNS[sweep]]

@@ -1,0 +1,41 @@
+# One rule instance per paper figure (config figures), plus snapshot panels.
+
+
+rule figure:
+    input:
+        lambda w: expand(f"{RES}/datasets/{{sweep}}.nc", sweep=config["figures"][w.figure]["sweeps"]),
+    output:
+        png=report(f"{RES}/figures/{{figure}}.png", category="Figures", caption="../report/figure.rst"),
+        pdf=f"{RES}/figures/{{figure}}.pdf",
+    wildcard_constraints:
+        figure="|".join(config["figures"]),
+    log:
+        f"{RES}/logs/figures/{{figure}}.log",
+    benchmark:
+        f"{RES}/benchmarks/figures/{{figure}}.tsv"
+    params:
+        spec=lambda w: config["figures"][w.figure],
+    message:
+        "figure {wildcards.figure}"
+    script:
+        "../scripts/figure.py"
+
+
+rule snapshot:
+    input:
+        lambda w: f"{RES}/runs/{config['snapshots'][w.snap]['sweep']}/{config['snapshots'][w.snap]['run']}/history.nc",
+    output:
+        png=report(f"{RES}/figures/{{snap}}.png", category="Snapshots", caption="../report/figure.rst"),
+        pdf=f"{RES}/figures/{{snap}}.pdf",
+    wildcard_constraints:
+        snap="|".join(config.get("snapshots", {})) or "NO_SNAPSHOTS",
+    log:
+        f"{RES}/logs/figures/{{snap}}.log",
+    benchmark:
+        f"{RES}/benchmarks/figures/{{snap}}.tsv"
+    params:
+        spec=lambda w: config["snapshots"][w.snap],
+    message:
+        "snapshot panels {wildcards.snap}"
+    script:
+        "../scripts/snapshot.py"

@@ -1,0 +1,26 @@
+# One dolfinx simulation per run. A diverged or failed run still ends the job
+# successfully with its partial history and status (`--record-only`): it is data.
+
+
+rule simulate:
+    output:
+        history=f"{RES}/runs/{{sweep}}/{{run}}/history.nc",
+    log:
+        f"{RES}/logs/simulate/{{sweep}}/{{run}}.log",
+    benchmark:
+        f"{RES}/benchmarks/simulate/{{sweep}}/{{run}}.tsv"
+    params:
+        case=lambda w: SWEEPS[w.sweep]["case"],
+        sets=lambda w: " ".join(shlex.quote(a) for a in overrides_args(RUNS[w.sweep][w.run]["overrides"])),
+        outdir=lambda w, output: str(Path(output.history).parent),
+    threads: config["ranks"]
+    resources:
+        mpi="mpirun",
+        tasks=config["ranks"],
+        mem_mb=2000,
+        runtime=120,
+    message:
+        "simulate {wildcards.sweep}/{wildcards.run} on {resources.tasks} rank(s)"
+    shell:
+        "OMP_NUM_THREADS=1 {resources.mpi} -n {resources.tasks} lce run {params.case} "
+        "--out {params.outdir} {params.sets} --record-only > {log} 2>&1"

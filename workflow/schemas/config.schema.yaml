@@ -1,0 +1,47 @@
+$schema: "http://json-schema.org/draft-07/schema#"
+description: Workflow configuration (config/config.yaml, config/paper.yaml)
+type: object
+additionalProperties: false
+required: [results, ranks, voltage_points, sweeps, figures]
+properties:
+  results: {type: string, description: output root directory}
+  ranks: {type: integer, minimum: 1, description: MPI ranks per simulation}
+  voltage_points: {type: integer, minimum: 2, description: points of the common load axis}
+  sweeps:
+    type: object
+    minProperties: 1
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      required: [case]
+      properties:
+        case: {type: string, pattern: "\\.ya?ml$", description: case file}
+        set: {type: object, description: "fixed overrides, section.key: value"}
+        grid:
+          type: object
+          description: "swept axes, section.key: [values]"
+          additionalProperties: {type: array, minItems: 1}
+  figures:
+    type: object
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      required: [kind, sweeps]
+      properties:
+        kind: {type: string, enum: [voltage_response, stress_stretch]}
+        sweeps: {type: array, items: {type: string}, minItems: 1}
+        responses:
+          type: array
+          items: {type: string, enum: [lambda1, theta, principal_stretch, tip_rotation, midline_amplitude]}
+        title: {type: string}
+  snapshots:
+    type: object
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      required: [sweep, run]
+      properties:
+        sweep: {type: string}
+        run: {type: string}
+        loads: {type: array, items: {type: number}, description: "loads of the panels [kV]"}
+        title: {type: string}

@@ -1,0 +1,17 @@
+"""Rule body: draw one paper figure from sweep datasets (logic in lce_core.figures)."""
+from pathlib import Path
+
+import xarray as xr
+
+from lce_core import figures
+
+spec = snakemake.params.spec  # noqa: F821
+datasets = {Path(p).stem: xr.open_dataset(p, engine="h5netcdf").load() for p in snakemake.input}  # noqa: F821
+out = Path(snakemake.output.png).with_suffix("")  # noqa: F821
+if spec["kind"] == "voltage_response":
+    figures.voltage_response(datasets, out, responses=spec.get("responses", ["theta", "lambda1"]),
+                             title=spec.get("title", ""))
+elif spec["kind"] == "stress_stretch":
+    figures.stress_stretch(next(iter(datasets.values())), out, title=spec.get("title", ""))
+with open(snakemake.log[0], "w") as log:  # noqa: F821
+    print(f"{spec['kind']} from {', '.join(datasets)} → {out}", file=log)
