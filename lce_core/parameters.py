@@ -68,8 +68,8 @@ NUMERICS_FIELDS = {
     "newton_rtol": ("1", "Newton residual tolerance relative to its first value", float, 0.0),
     "newton_atol": ("1", "Newton residual tolerance, nondimensional", float, 0.0),
     "newton_max_it": ("1", "Newton iterations before a step is cut", int, 1),
-    "max_cuts": ("1", "step halvings before the run is declared diverged", int, 0),
-    "grow_after": ("1", "easy steps (≤ 4 iterations) before the step doubles back", int, 1),
+    "max_cuts": ("1", "smallest step = nominal step / 2^max_cuts; failing there ends the run", int, 0),
+    "grow_after": ("1", "easy steps (≤ 5 iterations) before the step doubles back", int, 1),
     "jit_opt": ("", "gcc optimisation for JIT kernels", str, ("-O0", "-O1", "-O2", "-O3")),
 }
 OUTPUT_FIELDS = {

@@ -1,8 +1,8 @@
 """Run one case: adaptive load stepping, progress, history and fields.
 
-A step whose Newton solve fails is halved and retried (up to `max_cuts`
-halvings); after `grow_after` easy steps the step doubles back toward its
-nominal size. A run that cannot continue ends cleanly: the history so far is
+A step whose Newton solve fails is halved and retried, down to the nominal
+step / 2^max_cuts; after `grow_after` easy steps (≤ 5 Newton iterations) the
+step doubles back toward its nominal size. A run that cannot continue ends cleanly: the history so far is
 written with status `diverged at φ = ...` and the exit code says so.
 """
 from __future__ import annotations
@@ -132,6 +132,7 @@ def run_case(case, out_dir: str | Path, comm=MPI.COMM_WORLD, write_fields=None, 
     num = case.numerics
     T = case.duration
     dt_nom = T / case.loading["steps"]
+    dt_min = dt_nom / 2.0 ** num["max_cuts"]     # the step never shrinks below this
     dt, easy = dt_nom, 0
     records = [dict(_record(solver, 0, 0, 0.0, wall0))]
     status, code = "completed", EXIT_OK
@@ -153,7 +154,7 @@ def run_case(case, out_dir: str | Path, comm=MPI.COMM_WORLD, write_fields=None, 
                 if its is not None:
                     break
                 cuts += 1
-                if cuts > num["max_cuts"]:
+                if dt_try / 2.0 < dt_min * (1.0 - 1e-12):
                     raise _Diverged(solver)
                 log(f"  step {step + 1}: {solver.last_failure}; halving dt to {dt_try / 2:.3e} s")
                 dt_try /= 2.0
@@ -161,7 +162,7 @@ def run_case(case, out_dir: str | Path, comm=MPI.COMM_WORLD, write_fields=None, 
             records.append(_record(solver, its, cuts, dt_try, wall0))
             if cuts:
                 dt, easy = dt_try, 0
-            elif its <= 4:
+            elif its <= 5:
                 easy += 1
                 if easy >= num["grow_after"] and dt < dt_nom:
                     dt, easy = min(2.0 * dt, dt_nom), 0
