@@ -28,4 +28,5 @@ class MaterialConstants:
         self.eps_par = c(m["eps_par"] * EPS0 / eps_scale)
         self.rho = c(m["density"] * s.length**2 / (mu0 * s.time**2))
         self.eta0 = c(m["eta0"] / (mu0 * s.time))
+        self.gamma_rot = c(m["rotational_viscosity"] / (mu0 * s.time))
         self.branches = [(b["mu"] / mu0, b["tau"] / s.time) for b in m["branches"]]

@@ -40,6 +40,7 @@ MATERIAL_FIELDS = {
     "eps_par": ("1", "relative permittivity along n, ε_c/ε0 (B.3)", float, 1e-12),
     "eta0": ("Pa s", "Kelvin-Voigt viscosity η0 (eq 53)", float, 0.0),
     "density": ("kg/m^3", "mass density ρ_R (E.1)", float, 0.0),
+    "rotational_viscosity": ("Pa s", "director rotational viscosity γ1 (not in the paper; 0 = none)", float, 0.0),
     "branches": ("", "Maxwell branches: list of {mu [Pa], tau [s]} (eqs 59, 75)", list, None),
 }
 BRANCH_FIELDS = {"mu": ("Pa", "branch shear modulus μ_(i)^NEQ", float, 0.0),
@@ -88,7 +89,8 @@ _OUTPUT = {"fields": True, "field_every": 10, "midline_points": 101}
 _MU0 = 0.7e6
 _TABLE1 = {"mu0": _MU0, "bulk_ratio": 1000.0, "k1": 0.44e6, "k2": 0.1, "r": 1.5,
            "theta0": 5.0, "frank": 1e-11, "a0": 0.075, "ap": 0.0, "m": 0.3,
-           "eps_perp": 7.0, "eps_par": 18.5, "eta0": 0.0, "density": 1100.0}
+           "eps_perp": 7.0, "eps_par": 18.5, "eta0": 0.0, "density": 1100.0,
+           "rotational_viscosity": 0.0}
 _TAU = [0.2, 1.0, 6.0, 42.0, 336.0, 2500.0]
 _PAPER_BRANCHES = [{"mu": f * _MU0, "tau": t}
                    for f, t in zip([7.206, 4.164, 2.288, 1.047, 0.648, 0.409], _TAU)]

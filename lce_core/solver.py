@@ -161,6 +161,11 @@ class LCESolver:
         if self.case.material["eta0"] > 0:
             Pkv, _ = self.kelvin_voigt_stress(F)
             R += ufl.inner(Pkv, dF) * dx
+        if self.case.material["rotational_viscosity"] > 0:
+            # γ1 θ̇ δθ: director rotational viscosity, a regularisation beyond the paper
+            # that lets θ pass folds of the pointwise balance h(θ) = 0 in finite time.
+            theta_n = self.split(self.w_n)[2]
+            R += self.c.gamma_rot * (theta - theta_n) / self.dt * ufl.split(v)[2] * dx
         g = self.g_vector(w)
         dg_v = ufl.derivative(g, w, v)
         dg_w = ufl.derivative(g, w, dw)
@@ -217,23 +222,32 @@ class LCESolver:
         fem_petsc.set_bc(b, self.bcs, self.w.x.petsc_vec, -1.0)
         return b
 
-    def newton(self):
-        """Solve the current step; returns (iterations, residual norms)."""
+    def _constitutive_ok(self):
+        """Update the branches at the current iterate; False (on every rank) if any point failed."""
+        message = ""
+        try:
+            self.update_constitutive()
+        except LocalUpdateError as exc:
+            message = str(exc)
+        messages = [m for m in self.comm.allgather(message) if m]   # all ranks decide together
+        self.last_local_failure = messages[0] if messages else ""
+        return not messages
+
+    def newton(self, max_backtracks=4):
+        """Solve the current step; returns (iterations, residual norms).
+
+        An iterate at which the pointwise branch update fails or the residual is
+        not finite is pulled back toward the previous one (halving the
+        increment, up to `max_backtracks` times) before the step is given up.
+        """
         num = self.case.numerics
         x = self.w.x.petsc_vec
         fem_petsc.set_bc(x, self.bcs)
         self.w.x.scatter_forward()
+        if not self._constitutive_ok():
+            raise NewtonFailure(self.last_local_failure)
         norms = []
         for it in range(num["newton_max_it"] + 1):
-            message = ""
-            try:
-                self.update_constitutive()
-            except LocalUpdateError as exc:
-                message = str(exc)
-            # every rank must leave the Newton loop together
-            messages = [m for m in self.comm.allgather(message) if m]
-            if messages:
-                raise NewtonFailure(messages[0])
             rnorm = self.assemble_residual().norm()
             norms.append(rnorm)
             if not math.isfinite(rnorm):
@@ -252,8 +266,18 @@ class LCESolver:
             self.ksp.solve(self.b, self.dw)
             if self.ksp.getConvergedReason() < 0:
                 raise NewtonFailure("linear solver failed")
-            x.axpy(-1.0, self.dw)
+            alpha = 1.0
+            x.axpy(-alpha, self.dw)
             self.w.x.scatter_forward()
+            for _ in range(max_backtracks):
+                if self._constitutive_ok():
+                    break
+                alpha *= 0.5
+                x.axpy(alpha, self.dw)        # back to x_old - alpha dw
+                self.w.x.scatter_forward()
+            else:
+                if not self._constitutive_ok():
+                    raise NewtonFailure(self.last_local_failure)
         raise NewtonFailure(f"no convergence in {num['newton_max_it']} iterations (|R| = {norms[-1]:.3e})")
 
     # ------------------------------------------------------------------ steps

@@ -32,7 +32,7 @@ import ufl
 from dolfinx import fem
 
 from .energy import psi_semisoft
-from .kinematics import COMPONENTS, director, viscous_from_components
+from .kinematics import COMPONENTS, components, director, viscous_from_components
 
 NG = 6   # g = (F11, F12, F21, F22, F33, θ)
 NV = 5   # block entries of F, Fe, Fv: (1,1), (1,2), (2,1), (2,2), (3,3)
@@ -57,27 +57,6 @@ def to_matrix(v):
 def to_vector(M):
     """(N, 3, 3) → (N, 5) block entries."""
     return M[:, _ROWS, _COLS]
-
-
-def _T(M):
-    return np.swapaxes(M, -1, -2)
-
-
-def _cols(D):
-    """(N, k, 3, 3) directional derivatives → (N, 5, k) Jacobian columns."""
-    return np.swapaxes(D[:, :, _ROWS, _COLS], 1, 2)
-
-
-def _hess_apply(H, dFe):
-    """δP̂e for directions δFe (N, k, 3, 3) through the Fe-Fe block of the Hessian."""
-    return to_matrix_k(np.einsum("nab,nkb->nka", H[:, :NV, :NV], dFe[:, :, _ROWS, _COLS]))
-
-
-def to_matrix_k(v):
-    """(N, k, 5) → (N, k, 3, 3)."""
-    M = np.zeros((*v.shape[:2], 3, 3))
-    M[:, :, _ROWS, _COLS] = v
-    return M
 
 
 def quadrature_space(msh, degree, shape):
@@ -153,10 +132,103 @@ class PointEnergy:
         return v[:, 0], to_matrix(v[:, 1:1 + NV]), v[:, 1 + NV], v[:, 1 + NG:].reshape(-1, NG, NG)
 
 
-def branch_energy(qd, c, jit_options):
-    """ψ̂(Fe, θ) of eq 59 per unit branch modulus."""
-    return PointEnergy(qd, lambda Fe, th: psi_semisoft(Fe, director(th), director(c.theta0), 1.0,
-                                                     c.mua_ratio, c.r, c.a0, c.ap, c.m), jit_options)
+class BranchKernels:
+    """Compiled pointwise kernels of one Maxwell branch (one compile serves all branches).
+
+    Rows are (branch, point) pairs on a carrier (`point_carrier`). Inputs per
+    row: Fv, Fv_n (5 block entries), g = (F entries, θ), c = Δt/τ_i and μ_i/μ0.
+    The branch energy ψ̂(Fe, θ) (eq 59 per unit modulus) is differentiated
+    twice in x = (Fe entries, θ); everything else is the chain rule through
+    Fe = F Fv^{-1}, written out below:
+
+        δFe = δF Fv^{-1}        (δF along g)
+        δFe = -Fe δFv Fv^{-1}   (δFv),   δ(Fv^{-1}) = -Fv^{-1} δFv Fv^{-1}
+        M̂ = Feᵀ P̂e,  δM̂ = δFeᵀ P̂e + Feᵀ δP̂e,  δP̂e = ∂²ψ̂/∂Fe² : δFe (+ ∂²ψ̂/∂Fe∂θ δθ)
+    """
+
+    def __init__(self, qd: QuadratureData, c, jit_options):
+        self.qd = qd
+        f = qd.function
+        self.fv, self.fv_n, self.g = f((NV,), "Fv"), f((NV,), "Fv_n"), f((NG,), "g")
+        self.c, self.mu = f((), "dt_over_tau"), f((), "mu")
+        self.inv_dt = fem.Constant(qd.msh, 0.0)
+        blk = viscous_from_components
+        Fvm, Fvn, F = blk(self.fv), blk(self.fv_n), blk(self.g)
+        Fvi = ufl.inv(Fvm)
+        Fe = F * Fvi
+        xv = ufl.variable(ufl.as_vector([*components(Fe), self.g[5]]))
+        psi = psi_semisoft(blk(xv), director(xv[5]), director(c.theta0), 1.0, c.mua_ratio, c.r, c.a0, c.ap, c.m)
+        grad = ufl.diff(psi, xv)
+        H = ufl.diff(grad, xv)
+        Pe = blk(ufl.as_vector([grad[i] for i in range(NV)]))
+        M = Fe.T * Pe
+        cc, mu = self.c, self.mu
+        E = [ufl.as_matrix(b.tolist()) for b in _BASIS]
+
+        def hess_F(dFe):
+            d = components(dFe)
+            return blk(ufl.as_vector([sum(H[a, b] * d[b] for b in range(NV)) for a in range(NV)]))
+
+        def hess_theta(dFe):
+            d = components(dFe)
+            return sum(H[NV, b] * d[b] for b in range(NV))
+
+        R = components(Fvm - Fvn - cc * M * Fvm)
+        dR_cols = []
+        for Ek in E:
+            dFe = -Fe * Ek * Fvi
+            dM = dFe.T * Pe + Fe.T * hess_F(dFe)
+            dR_cols.append(components(Ek - cc * (dM * Fvm + M * Ek)))
+        local = list(R) + [dR_cols[k][i] for i in range(NV) for k in range(NV)]
+        # tangent pieces
+        S = [*(mu * components(Pe * Fvi.T)), mu * grad[NV]]
+        dSdg_cols, dRdg_cols, dSdv_cols = [], [], []
+        for Ek in E:
+            dFe = Ek * Fvi
+            dPe = hess_F(dFe)
+            dSdg_cols.append([*(mu * components(dPe * Fvi.T)), mu * hess_theta(dFe)])
+            dRdg_cols.append(components(-cc * (dFe.T * Pe + Fe.T * dPe) * Fvm))
+            dFe = -Fe * Ek * Fvi
+            dFvi = -Fvi * Ek * Fvi
+            dPe = hess_F(dFe)
+            dSdv_cols.append([*(mu * components(dPe * Fvi.T + Pe * dFvi.T)), mu * hess_theta(dFe)])
+        dPe = blk(ufl.as_vector([H[a, NV] for a in range(NV)]))
+        dSdg_cols.append([*(mu * components(dPe * Fvi.T)), mu * H[NV, NV]])
+        dRdg_cols.append(components(-cc * (Fe.T * dPe) * Fvm))
+        Lv = (Fvm - Fvn) * Fvi * self.inv_dt                  # discrete L^v (eq 14)
+        tangent = S + [mu * psi, mu * ufl.inner(M, Lv)]        # ψ_i and M:Lv (eq 51)
+        tangent += [dSdg_cols[k][i] for i in range(NG) for k in range(NG)]
+        tangent += [dSdv_cols[k][i] for i in range(NG) for k in range(NV)]
+        tangent += [dRdg_cols[k][i] for i in range(NV) for k in range(NG)]
+        # ~10^4 evaluations per simulation: -O2 -march=native runs them 2x faster than -O1.
+        opts = dict(jit_options or {}, cffi_extra_compile_args=["-O2", "-march=native"])
+        self.local_expr = qd.expression(ufl.as_vector(local), opts)
+        self.tangent_expr = qd.expression(ufl.as_vector(tangent), opts)
+
+    def set_inputs(self, Fv_n, g, c, mu, dt):
+        qd = self.qd
+        qd.write(self.fv_n, Fv_n)
+        qd.write(self.g, g)
+        qd.write(self.c, c)
+        qd.write(self.mu, mu)
+        self.inv_dt.value = 1.0 / dt if dt > 0 else 0.0
+
+    def local(self, Fv):
+        """R (B,5) and ∂R/∂Fv (B,5,5) of the backward-Euler step at Fv."""
+        self.qd.write(self.fv, Fv)
+        v = self.qd.evaluate(self.local_expr)
+        return v[:, :NV], v[:, NV:].reshape(-1, NV, NV)
+
+    def tangent(self):
+        """S (B,6), ψ_i (B,), M:Lv (B,), ∂S/∂g (B,6,6), ∂S/∂Fv (B,6,5), ∂R/∂g (B,5,6) at the last Fv."""
+        v = self.qd.evaluate(self.tangent_expr)
+        o = NG + 2
+        dSdg = v[:, o:o + NG * NG].reshape(-1, NG, NG)
+        o += NG * NG
+        dSdv = v[:, o:o + NG * NV].reshape(-1, NG, NV)
+        o += NG * NV
+        dRdg = v[:, o:o + NV * NG].reshape(-1, NV, NG)
+        return v[:, :NG], v[:, NG], v[:, NG + 1], dSdg, dSdv, dRdg
 
 
 def point_carrier(n):
@@ -187,7 +259,7 @@ class ViscousBranches:
         self.branches = list(branches)             # (μ_i/μ0, τ_i [s])
         self.nb = len(self.branches)
         self.carrier = point_carrier(self.nb * qd.npoints)
-        self.energy = branch_energy(self.carrier, consts, jit_options)
+        self.kernels = BranchKernels(self.carrier, consts, jit_options)
         self.stress = qd.function((NG,), "S_neq")
         self.tangent = qd.function((NG, NG), "A_neq")
         self.psi = qd.function((), "psi_neq")
@@ -214,72 +286,17 @@ class ViscousBranches:
         c = np.repeat([dt / t for _, t in self.branches], npts)
         return mu, c
 
-    # Directional derivatives are taken along all five block directions E_k at
-    # once: arrays (B, 5, 3, 3), k on axis 1.
-    def _residual(self, Fv, Fv_n, c):
-        """R and ∂R/∂Fv (B,5,5) of the backward-Euler step, plus the energy data."""
-        g = np.tile(self.g, (self.nb, 1))
-        F, theta = to_matrix(g[:, :NV]), g[:, NV]
-        Fvm = to_matrix(Fv)
-        Fvi = np.linalg.inv(Fvm)
-        Fe = F @ Fvi
-        psi, Pe, h, H = self.energy(Fe, theta)
-        FeT = _T(Fe)
-        M = FeT @ Pe
-        cc = c[:, None, None]
-        R = to_vector(Fvm - to_matrix(Fv_n) - cc * M @ Fvm)
-        # δFv = E_k: δFe = -Fe E_k Fv^{-1}
-        dFe = -(Fe[:, None] @ _BASIS[None]) @ Fvi[:, None]
-        dPe = _hess_apply(H, dFe)
-        dM = _T(dFe) @ Pe[:, None] + FeT[:, None] @ dPe
-        dRk = _BASIS[None] - cc[:, None] * (dM @ Fvm[:, None] + M[:, None] @ _BASIS[None])
-        dR = np.swapaxes(dRk[:, :, _ROWS, _COLS], 1, 2)      # (B, row, k)
-        return R, dR, (F, Fvm, Fvi, Fe, psi, Pe, h, H, M)
-
-    def _solve_local(self, x0, c, tol=1e-12, max_it=40):
+    def _solve_local(self, x0, tol=1e-12, max_it=40):
         x = x0
-        Fv_n = self.Fv_n.reshape(-1, NV)
         for it in range(max_it):
-            R, dR, data = self._residual(x, Fv_n, c)
+            R, dR = self.kernels.local(x)
             err = float(np.max(np.abs(R))) if R.size else 0.0
             if err < tol:
                 self.local_iterations += it
-                return x, dR, data
+                return x, dR
             with np.errstate(all="ignore"):
                 x = x - np.linalg.solve(dR, R[..., None])[..., 0]
         raise LocalUpdateError(f"backward-Euler update of the Maxwell branches did not converge (|R| = {err:.2e})")
-
-    def _tangent(self, mu, c, dR, data):
-        """Condensed A (per branch row) and dFv/dg from the converged local state."""
-        F, Fvm, Fvi, Fe, psi, Pe, h, H, M = data
-        n = F.shape[0]
-        m3 = mu[:, None, None]
-        cc = c[:, None, None, None]
-        FviT = _T(Fvi)[:, None]
-        HtF = H[:, NV, :NV]
-        dSdg = np.empty((n, NG, NG))
-        dSdv = np.empty((n, NG, NV))
-        dRdg = np.empty((n, NV, NG))
-        # δF = E_k: δFe = E_k Fv^{-1}
-        dFe = _BASIS[None] @ Fvi[:, None]
-        dPe = _hess_apply(H, dFe)
-        dSdg[:, :NV, :NV] = m3 * _cols(dPe @ FviT)
-        dSdg[:, NV, :NV] = mu[:, None] * np.einsum("na,nka->nk", HtF, dFe[:, :, _ROWS, _COLS])
-        dM = _T(dFe) @ Pe[:, None] + _T(Fe)[:, None] @ dPe
-        dRdg[:, :, :NV] = _cols(-cc * dM @ Fvm[:, None])
-        # δFv = E_k: δFe = -Fe E_k Fv^{-1}, δFv^{-1} = -Fv^{-1} E_k Fv^{-1}
-        dFe = -(Fe[:, None] @ _BASIS[None]) @ Fvi[:, None]
-        dFvi = -(Fvi[:, None] @ _BASIS[None]) @ Fvi[:, None]
-        dPe = _hess_apply(H, dFe)
-        dSdv[:, :NV, :] = m3 * _cols(dPe @ FviT + Pe[:, None] @ _T(dFvi))
-        dSdv[:, NV, :] = mu[:, None] * np.einsum("na,nka->nk", HtF, dFe[:, :, _ROWS, _COLS])
-        # δθ
-        dPe = to_matrix(H[:, :NV, NV])
-        dSdg[:, :NV, NV] = mu[:, None] * to_vector(dPe @ _T(Fvi))
-        dSdg[:, NV, NV] = mu * H[:, NV, NV]
-        dRdg[:, :, NV] = to_vector(-c[:, None, None] * (_T(Fe) @ dPe) @ Fvm)
-        dFv_dg = -np.linalg.solve(dR, dRdg)
-        return dSdg + dSdv @ dFv_dg, dFv_dg
 
     def _sum_branches(self, a):
         return a.reshape(self.nb, self.qd.npoints, *a.shape[1:]).sum(axis=0)
@@ -288,33 +305,28 @@ class ViscousBranches:
         """Advance all branches to the current g over Δt; fill stress, ψ and D.
 
         The tangent is formed only when asked for (`assemble_tangent`), so the
-        last, converged Newton iteration does not pay for it.
+        last, converged Newton iteration does not pay for its condensation.
         """
         mu, c = self._branch_constants(dt)
+        self.kernels.set_inputs(self.Fv_n.reshape(-1, NV), np.tile(self.g, (self.nb, 1)), c, mu, dt)
         # Predictor from the last tangent: the local Newton starts O(|Δg|²) off.
         dg = self.g - self._g_last
         x0 = (self.Fv + np.einsum("bnag,ng->bna", self._dFv_dg, dg)).reshape(-1, NV)
-        x, dR, data = self._solve_local(x0, c)
+        x, dR = self._solve_local(x0)
         self.Fv = x.reshape(self.nb, -1, NV)
-        F, Fvm, Fvi, Fe, psi_k, Pe, h, H, M = data
-        S = np.empty((x.shape[0], NG))
-        S[:, :NV] = mu[:, None] * to_vector(Pe @ _T(Fvi))      # ∂ψ_i/∂F = P_e Fv^{-T}
-        S[:, NV] = mu * h
-        diss = np.zeros(x.shape[0])
-        if dt > 0:      # M : Lv with the discrete Lv = (Fv - Fv_n)/Δt Fv^{-1} (eqs 14, 51)
-            Lv = (Fvm - to_matrix(self.Fv_n.reshape(-1, NV))) @ Fvi / dt
-            diss = mu * np.einsum("nij,nij->n", M, Lv)
-        self._state = (mu, c, dR, data)
+        S, psi, diss, dSdg, dSdv, dRdg = self.kernels.tangent()
+        self._state = (dR, dSdg, dSdv, dRdg)
         self._g_last = self.g.copy()
         self.qd.write(self.stress, self._sum_branches(S))
-        self.qd.write(self.psi, self._sum_branches(mu * psi_k))
+        self.qd.write(self.psi, self._sum_branches(psi))
         self.qd.write(self.dissipation, self._sum_branches(diss))
 
     def assemble_tangent(self):
-        """Σ_i A_i at the state of the last `update` into `tangent`."""
-        A, dFv_dg = self._tangent(*self._state)
+        """Σ_i A_i, A_i = ∂S/∂g + ∂S/∂Fv dFv/dg with dFv/dg = -(∂R/∂Fv)^{-1} ∂R/∂g."""
+        dR, dSdg, dSdv, dRdg = self._state
+        dFv_dg = -np.linalg.solve(dR, dRdg)
         self._dFv_dg = dFv_dg.reshape(self.nb, -1, NV, NG)
-        self.qd.write(self.tangent, self._sum_branches(A))
+        self.qd.write(self.tangent, self._sum_branches(dSdg + dSdv @ dFv_dg))
 
     def commit(self):
         """Accept the step: Fv_n ← Fv."""
