@@ -29,6 +29,7 @@ HISTORY_VARIABLES = {
     "dissipation_neq": ("W/m", "Maxwell-branch dissipation Σ M(i):Lv(i) (eqs 51, 54)"),
     "dissipation_kv": ("W/m", "Kelvin-Voigt dissipation η0 J ‖D‖² (eq 54)"),
     "newton_iterations": ("1", "Newton iterations of the step"),
+    "newton_residual": ("1", "final nondimensional residual norm of the step"),
     "step_cuts": ("1", "step halvings before the step converged"),
     "dt": ("s", "time step"),
     "wall_time": ("s", "wall-clock time since the start of the run"),

@@ -68,6 +68,7 @@ NUMERICS_FIELDS = {
     "newmark_beta": ("1", "Newmark β", float, 1e-12),
     "newton_rtol": ("1", "Newton residual tolerance relative to its first value", float, 0.0),
     "newton_atol": ("1", "Newton residual tolerance, nondimensional", float, 0.0),
+    "newton_stall_tol": ("1", "a stalled Newton solve below this residual is accepted (recorded)", float, 0.0),
     "newton_max_it": ("1", "Newton iterations before a step is cut", int, 1),
     "max_cuts": ("1", "smallest step = nominal step / 2^max_cuts; failing there ends the run", int, 0),
     "grow_after": ("1", "easy steps (≤ 5 iterations) before the step doubles back", int, 1),
@@ -82,7 +83,7 @@ SECTIONS = {"material": MATERIAL_FIELDS, "geometry": GEOMETRY_FIELDS,
             "loading": LOADING_FIELDS, "numerics": NUMERICS_FIELDS, "output": OUTPUT_FIELDS}
 
 _NUMERICS = {"u_degree": 2, "quadrature_degree": 4, "inertia": True, "newmark_gamma": 0.5,
-             "newmark_beta": 0.25, "newton_rtol": 1e-9, "newton_atol": 1e-11,
+             "newmark_beta": 0.25, "newton_rtol": 1e-9, "newton_atol": 1e-11, "newton_stall_tol": 1e-6,
              "newton_max_it": 12, "max_cuts": 8, "grow_after": 3, "jit_opt": "-O1"}
 _OUTPUT = {"fields": True, "field_every": 10, "midline_points": 101}
 

@@ -206,7 +206,8 @@ class _Diverged(Exception):
 
 def _record(solver, its, cuts, dt, wall0):
     sc = solver.scales
-    rec = {"time": solver.t, "newton_iterations": its, "step_cuts": cuts, "dt": dt,
+    rec = {"time": solver.t, "newton_iterations": its, "newton_residual": solver.last_residual,
+           "step_cuts": cuts, "dt": dt,
            "wall_time": time.perf_counter() - wall0, "fv_det_drift": solver.viscous.max_det_drift()}
     lv = solver.setup.load_value(solver.t)
     if solver.setup.electric:

@@ -88,6 +88,7 @@ class LCESolver:
         self.setup_time = time.perf_counter() - t0
         self.t = 0.0
         self._rate = None
+        self.last_residual = 0.0
 
     # ------------------------------------------------------------------ state
     def _collapse(self, i):
@@ -254,8 +255,11 @@ class LCESolver:
                 raise NewtonFailure("residual is not finite")
             if rnorm <= num["newton_atol"] or (it > 0 and rnorm <= num["newton_rtol"] * norms[0]):
                 return it, norms
-            # quadratic convergence that stalls within 1e3 atol has hit round-off
-            if it > 1 and rnorm <= 1e3 * num["newton_atol"] and rnorm >= 0.1 * norms[-2]:
+            # quadratic convergence that stalls near round-off, or at a near-singular
+            # tangent (bifurcation) below the stall tolerance: accept, the final
+            # residual is recorded with the step
+            if it > 1 and rnorm >= 0.1 * norms[-2] and (
+                    rnorm <= 1e3 * num["newton_atol"] or rnorm <= num["newton_stall_tol"]):
                 return it, norms
             if it == num["newton_max_it"]:
                 break
@@ -319,6 +323,7 @@ class LCESolver:
             self._rollback()
             self.last_failure = str(exc)
             return None
+        self.last_residual = norms[-1]
         self._commit(dt)
         self.t += dt
         return its

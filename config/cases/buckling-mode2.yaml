@@ -6,6 +6,10 @@ title: Clamped-clamped bilayer buckling, Lx/Ly = 14, y_e = Ly/3, fast ramp
 material:
   r: 1.5
   theta0: 5.0
+  # Director rotational viscosity γ1 (beyond the paper, which has none): lets θ
+  # pass folds of the pointwise balance h(θ) = 0 in finite time. Set 0.0 to
+  # reproduce the published scripts, which stop near 5.4 kV.
+  rotational_viscosity: 1000.0
 geometry:
   aspect_ratio: 14
   electrode_height: 0.3333333333333333
@@ -17,3 +21,4 @@ loading:
   steps: 200
 numerics:
   inertia: true
+  max_cuts: 12
