@@ -4,7 +4,11 @@ Prints JIT/setup time, mean time per step, total wall time and peak memory for
 each case. Cold runs use a fresh, empty FFCx cache directory, so they include
 every compilation; warm runs reuse it.
 
-    python benchmarks/bench_cases.py [--cases freedericksz-published ...] [--ranks 1 2]
+    python benchmarks/bench_cases.py [--cases freedericksz-published ...] [--ranks 1 2] [--modes cold warm]
+
+Published-script reference on this 2-core machine: Fréedericksz ≈ 300 s cold
+(≈ 250 s compiling one form) and 56 s solving; bending 23 min (gave up at
+4.9 kV); buckling 27 min (gave up at 5.4 kV).
 """
 from __future__ import annotations
 
@@ -51,6 +55,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--cases", nargs="+", default=["freedericksz-published"])
     ap.add_argument("--ranks", nargs="+", type=int, default=[1])
+    ap.add_argument("--modes", nargs="+", default=["cold", "warm"], choices=["cold", "warm"],
+                    help="cold: empty JIT cache; warm: the cache of the preceding run")
     args = ap.parse_args(argv)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -58,7 +64,7 @@ def main(argv=None):
         for case in args.cases:
             cache = tmp / f"cache-{case}"
             for ranks in args.ranks:
-                for label in ("cold", "warm"):
+                for label in args.modes:
                     if label == "cold":
                         shutil.rmtree(cache, ignore_errors=True)
                     r = run(case, cache, ranks, tmp / f"{case}-{ranks}-{label}")

@@ -93,7 +93,8 @@ def snapshots(path, out, loads=None, n_panels=6, glyphs=400, title=""):
     sel = (np.unique(np.linspace(0, ds.sizes["snapshot"] - 1, n_panels).round().astype(int)) if loads is None
            else [int(np.argmin(np.abs(ds["load"].values - v))) for v in loads])
     cells = ds["cells"].values
-    fig, axes = plt.subplots(len(sel), 1, figsize=(7.0, 1.3 * len(sel) + 0.6), squeeze=False)
+    fig, axes = plt.subplots(len(sel), 1, figsize=(7.0, 1.5 * len(sel) + 0.8), squeeze=False,
+                             layout="constrained")
     norm = plt.Normalize(0.0, 180.0)
     for ax, k in zip(axes[:, 0], sel):
         x, y, t = ds["x"].values[k] * 1e3, ds["y"].values[k] * 1e3, ds["theta"].values[k]
