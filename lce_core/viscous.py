@@ -146,8 +146,14 @@ class BranchKernels:
         M̂ = Feᵀ P̂e,  δM̂ = δFeᵀ P̂e + Feᵀ δP̂e,  δP̂e = ∂²ψ̂/∂Fe² : δFe (+ ∂²ψ̂/∂Fe∂θ δθ)
     """
 
-    def __init__(self, qd: QuadratureData, c, jit_options):
+    SHARED = ("theta0", "mua_ratio", "r", "a0", "ap", "m")
+
+    def __init__(self, qd: QuadratureData, consts, jit_options):
         self.qd = qd
+        # Constants live on the carrier mesh; their values follow `consts` at every update.
+        self.source = consts
+        self.consts = {k: fem.Constant(qd.msh, float(getattr(consts, k).value)) for k in self.SHARED}
+        c = type("CarrierConstants", (), self.consts)
         f = qd.function
         self.fv, self.fv_n, self.g = f((NV,), "Fv"), f((NV,), "Fv_n"), f((NG,), "g")
         self.c, self.mu = f((), "dt_over_tau"), f((), "mu")
@@ -206,6 +212,8 @@ class BranchKernels:
         self.tangent_expr = qd.expression(ufl.as_vector(tangent), opts)
 
     def set_inputs(self, Fv_n, g, c, mu, dt):
+        for k, const in self.consts.items():
+            const.value = getattr(self.source, k).value
         qd = self.qd
         qd.write(self.fv_n, Fv_n)
         qd.write(self.g, g)

@@ -28,6 +28,14 @@ def test_slope_change_finds_the_kink_of_a_piecewise_response():
     assert slope_change(phi, r) == pytest.approx(4.2, abs=0.05)
 
 
+def test_slope_change_ignores_smooth_growth_before_the_jump():
+    """Exponential pre-buckling growth, a dip, then the jump (as a bilayer with r = 2.1 does)."""
+    phi = np.linspace(0, 6, 301)
+    r = 1e-3 * np.exp(phi) * (phi < 3.7) + 1e-3 * np.exp(3.7) * np.exp(-(phi - 3.7)) * (phi >= 3.7)
+    r = r + np.where(phi > 4.9, 0.4 * (1 - np.exp(-(phi - 4.9) / 0.2)), 0.0)
+    assert slope_change(phi, r) == pytest.approx(4.9, abs=0.05)
+
+
 def test_buckling_mode_identifies_clamped_modes():
     x = np.linspace(0, 3.4, 101)
     m = clamped_modes(x, 3.4)

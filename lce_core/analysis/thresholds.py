@@ -8,9 +8,8 @@ Algorithms (each tested on synthetic curves in tests/test_analysis.py):
   reaches θ0 + `complete_fraction` (95 %) of 90° - θ0. Crossings are linearly
   interpolated between recorded steps; NaN if never reached.
 - Buckling critical voltage, from a response r(φ) (the mid-line amplitude
-  max|u_y|): the abrupt change of slope, i.e. the first φ where the slope
-  dr/dφ exceeds `factor` times the median slope over the first `ref_fraction`
-  of the curve (and the response has grown past 1 % of its final value).
+  max|u_y|): the abrupt change of slope, i.e. the start of the contiguous
+  range of slopes above 20 % of the steepest slope of the jump.
 - Buckling mode: the mid-line deflection w(x) of a clamped-clamped beam is
   projected on the clamped-clamped beam eigenmodes (Euler-Bernoulli); the mode
   number is the one with the largest normalized coefficient.
@@ -44,18 +43,20 @@ def freedericksz_thresholds(phi, theta, theta0, onset_fraction=0.05, complete_fr
             "complete": first_crossing(phi, dtheta, complete_fraction * span)}
 
 
-def slope_change(phi, response, factor=5.0, ref_fraction=0.3):
-    """φ where the response slope first exceeds `factor` × its early median slope."""
+def slope_change(phi, response, fraction=0.2):
+    """Start of the abrupt rise of a response r(φ): the jump's steepest point is found,
+    and the critical φ is where the contiguous run of slopes above `fraction` of
+    that steepest slope begins. Smooth pre-buckling growth (much smaller slopes)
+    is not mistaken for the jump."""
     phi, r = np.asarray(phi, float), np.abs(np.asarray(response, float))
-    if phi.size < 5:
+    if phi.size < 3 or not np.any(r > 0):
         return float("nan")
     slope = np.gradient(r, phi)
-    n_ref = max(3, int(ref_fraction * phi.size))
-    ref = np.median(np.abs(slope[1:n_ref]))
-    scale = max(ref, 1e-12 * (np.abs(r).max() / max(np.ptp(phi), 1e-300)))
-    grown = r >= 0.01 * np.abs(r).max()
-    hit = np.nonzero((np.abs(slope) > factor * scale) & grown & (np.arange(phi.size) >= n_ref))[0]
-    return float(phi[hit[0]]) if hit.size else float("nan")
+    k = int(np.argmax(slope))
+    j = k
+    while j > 0 and slope[j - 1] > fraction * slope[k]:
+        j -= 1
+    return float(phi[j])
 
 
 _BETA_L = np.array([4.730040745, 7.853204624, 10.995607838, 14.137165491, 17.278759657])
