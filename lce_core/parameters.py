@@ -83,7 +83,7 @@ SECTIONS = {"material": MATERIAL_FIELDS, "geometry": GEOMETRY_FIELDS,
             "loading": LOADING_FIELDS, "numerics": NUMERICS_FIELDS, "output": OUTPUT_FIELDS}
 
 _NUMERICS = {"u_degree": 2, "quadrature_degree": 4, "inertia": True, "newmark_gamma": 0.5,
-             "newmark_beta": 0.25, "newton_rtol": 1e-9, "newton_atol": 1e-11, "newton_stall_tol": 1e-6,
+             "newmark_beta": 0.25, "newton_rtol": 1e-9, "newton_atol": 1e-11, "newton_stall_tol": 1e-5,
              "newton_max_it": 12, "max_cuts": 8, "grow_after": 3, "jit_opt": "-O1"}
 _OUTPUT = {"fields": True, "field_every": 10, "midline_points": 101}
 
