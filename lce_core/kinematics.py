@@ -14,13 +14,11 @@ def deformation_gradient(grad_u, F33=None):
                           [0.0, 0.0, F33]])
 
 
-def from_components(g):
-    """3x3 F from the component vector g = (F11, F12, F21, F22, F33, ...)."""
-    return ufl.as_matrix([[g[0], g[1], 0.0], [g[2], g[3], 0.0], [0.0, 0.0, g[4]]])
-
-
 def viscous_from_components(fv):
-    """Fv(i) = [[a, b, 0], [c, d, 0], [0, 0, e]]: plane flow keeps this block form."""
+    """Block 3x3 tensor [[a, b, 0], [c, d, 0], [0, 0, e]] from its five entries.
+
+    F, Fe(i) and Fv(i) all have this form in the plane problems (plane flow keeps it).
+    """
     return ufl.as_matrix([[fv[0], fv[1], 0.0], [fv[2], fv[3], 0.0], [0.0, 0.0, fv[4]]])
 
 

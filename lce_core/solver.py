@@ -31,9 +31,6 @@ from .parameters import Case
 from .probes import PointProbe
 from .viscous import LocalUpdateError, QuadratureData, ViscousBranches
 
-FIELDS = ("u", "p", "theta", "phi", "F33")
-
-
 class NewtonFailure(RuntimeError):
     pass
 
