@@ -53,6 +53,10 @@ def cmd_show(args):
 
 def cmd_plot(args):
     from .plotting import plot_histories
+    missing = [d for d in args.dirs if not (Path(d) / "history.nc").exists()]
+    if missing:
+        print(f"lce: no history.nc in {', '.join(missing)}", file=sys.stderr)
+        return 2
     plot_histories(args.dirs, args.out, labels=args.label)
     return 0
 

@@ -23,7 +23,10 @@ COLUMNS = ("stretch", "engineering_stress", "strain_rate", "theta0")
 
 
 def read_data(path) -> pd.DataFrame:
-    df = pd.read_csv(path)
+    try:
+        df = pd.read_csv(path)
+    except (OSError, pd.errors.ParserError, UnicodeDecodeError) as exc:
+        raise ParameterError(f"cannot read data file {path}: {exc}") from None
     missing = [c for c in COLUMNS if c not in df.columns]
     if missing:
         raise ParameterError(f"{path}: missing column(s) {', '.join(missing)}; required: {', '.join(COLUMNS)}")

@@ -102,3 +102,10 @@ def test_cli_rejects_a_bad_case_file_without_a_traceback(tmp_path):
                        capture_output=True, text=True)
     assert r.returncode == 2
     assert "material.mu_0" in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("cmd", [["fit", "missing.csv", "--case", str(CANONICAL)], ["plot", "no-such-dir", "--out", "x.png"]])
+def test_cli_reports_missing_inputs_without_a_traceback(tmp_path, cmd):
+    r = subprocess.run([sys.executable, "-m", "lce_core.cli", *cmd], capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr and "lce:" in r.stderr
