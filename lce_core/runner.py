@@ -223,10 +223,6 @@ def _meta(solver, wall0):
     return {"setup_time_s": solver.setup_time, "compile_time_s": solver.compile_time,
             "wall_time_s": time.perf_counter() - wall0, "mpi_ranks": solver.comm.size,
             "dofs": solver.W.dofmap.index_map.size_global * solver.W.dofmap.index_map_bs,
-            "scale_length_m": sc_val(solver, "length"), "scale_stress_Pa": sc_val(solver, "stress"),
-            "scale_potential_V": sc_val(solver, "potential")}
-
-
-def sc_val(solver, name):
-    return float(getattr(solver.scales, name))
+            "scale_length_m": solver.scales.length, "scale_stress_Pa": solver.scales.stress,
+            "scale_potential_V": solver.scales.potential}
 

@@ -3,7 +3,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import xarray as xr
 
 from lce_core.analysis.aggregate import load_history, run_thresholds
 from lce_core.parameters import load_case
