@@ -34,6 +34,7 @@ HISTORY_VARIABLES = {
     "dt": ("s", "time step"),
     "wall_time": ("s", "wall-clock time since the start of the run"),
     "fv_det_drift": ("1", "max |det Fv(i) - 1| over branches and points"),
+    "min_jacobian": ("1", "smallest J = det F over the quadrature points"),
 }
 
 

@@ -72,6 +72,8 @@ NUMERICS_FIELDS = {
     "newton_max_it": ("1", "Newton iterations before a step is cut", int, 1),
     "max_cuts": ("1", "smallest step = nominal step / 2^max_cuts; failing there ends the run", int, 0),
     "grow_after": ("1", "easy steps (≤ 5 iterations) before the step doubles back", int, 1),
+    "collapse_jacobian": ("1", "the run stops (status `collapsed`) once J = det F falls below this "
+                          "at a quadrature point; 0 disables", float, 0.0),
     "jit_opt": ("", "gcc optimisation for JIT kernels", str, ("-O0", "-O1", "-O2", "-O3")),
 }
 OUTPUT_FIELDS = {
@@ -84,7 +86,8 @@ SECTIONS = {"material": MATERIAL_FIELDS, "geometry": GEOMETRY_FIELDS,
 
 _NUMERICS = {"u_degree": 2, "quadrature_degree": 4, "inertia": True, "newmark_gamma": 0.5,
              "newmark_beta": 0.25, "newton_rtol": 1e-9, "newton_atol": 1e-11, "newton_stall_tol": 1e-5,
-             "newton_max_it": 12, "max_cuts": 8, "grow_after": 3, "jit_opt": "-O1"}
+             "newton_max_it": 12, "max_cuts": 8, "grow_after": 3,
+             "collapse_jacobian": 0.1, "jit_opt": "-O1"}
 _OUTPUT = {"fields": True, "field_every": 10, "midline_points": 101}
 
 _MU0 = 0.7e6

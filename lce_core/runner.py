@@ -18,7 +18,7 @@ from mpi4py import MPI
 from .output import history_dataset, write_history
 from .solver import LCESolver
 
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 1, 2, 3
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_COLLAPSED = 0, 1, 2, 3, 4
 
 
 class Logger:
@@ -160,6 +160,7 @@ def run_case(case, out_dir: str | Path, comm=MPI.COMM_WORLD, write_fields=None, 
                 dt_try /= 2.0
             step += 1
             records.append(_record(solver, its, cuts, dt_try, wall0))
+            _check_collapse(solver, num["collapse_jacobian"])
             if cuts:
                 dt, easy = dt_try, 0
             elif its <= 5:
@@ -178,6 +179,9 @@ def run_case(case, out_dir: str | Path, comm=MPI.COMM_WORLD, write_fields=None, 
                 flush("running")
     except _Diverged as exc:
         status, code = str(exc), EXIT_DIVERGED
+        log(f"run ended: {status}")
+    except _Collapsed as exc:
+        status, code = str(exc), EXIT_COLLAPSED
         log(f"run ended: {status}")
     except Exception as exc:  # noqa: BLE001 - any failure is recorded, history kept
         status, code = f"failed: {type(exc).__name__}: {exc}", EXIT_FAILED
@@ -204,11 +208,28 @@ class _Diverged(Exception):
                          f"(t = {solver.t:.4g} s): {solver.last_failure}")
 
 
+class _Collapsed(Exception):
+    pass
+
+
+def _check_collapse(solver, j_min):
+    """End the run once a cell has lost most of its volume (see LCESolver.min_jacobian)."""
+    if j_min <= 0.0:
+        return
+    J, where = solver.min_jacobian()
+    if J < j_min:
+        x, y = np.asarray(where) * solver.scales.length * 1e3
+        raise _Collapsed(f"collapsed at {_load_label(solver, solver.setup.load_value(solver.t))} "
+                         f"(t = {solver.t:.4g} s): J = {J:.3f} < numerics.collapse_jacobian = {j_min:g} "
+                         f"near (x, y) = ({x:.4f}, {y:.4f}) mm")
+
+
 def _record(solver, its, cuts, dt, wall0):
     sc = solver.scales
     rec = {"time": solver.t, "newton_iterations": its, "newton_residual": solver.last_residual,
            "step_cuts": cuts, "dt": dt,
-           "wall_time": time.perf_counter() - wall0, "fv_det_drift": solver.viscous.max_det_drift()}
+           "wall_time": time.perf_counter() - wall0, "fv_det_drift": solver.viscous.max_det_drift(),
+           "min_jacobian": solver.min_jacobian()[0]}
     lv = solver.setup.load_value(solver.t)
     if solver.setup.electric:
         rec["phi"] = lv * sc.potential

@@ -260,6 +260,10 @@ class LCESolver:
                 return it, norms
             if it == num["newton_max_it"]:
                 break
+            # no halving of |R| over three iterations: this step will not converge,
+            # a shorter one is cheaper than the remaining iterations
+            if it >= 4 and rnorm > 0.5 * norms[-4]:
+                raise NewtonFailure(f"Newton stagnated (|R| = {rnorm:.3e} after {it} iterations)")
             self.viscous.assemble_tangent()
             self.A.zeroEntries()
             fem_petsc.assemble_matrix(self.A, self.J_form, bcs=self.bcs)
@@ -338,6 +342,26 @@ class LCESolver:
         e_scale = s.stress * s.length**2
         return {k: v * (e_scale / s.time if k.startswith("dissipation") else e_scale)
                 for k, v in out.items()}
+
+    def min_jacobian(self):
+        """min J = det F over the quadrature points and the (nondimensional) centre of its cell.
+
+        With ψ_vol = K/2 (J-1)² (eq 58) the volumetric energy stays bounded as
+        J → 0 while the electric enthalpy -ε/2 J C⁻¹:(∇φ⊗∇φ) of a thinning cell
+        does not: past the electromechanical limit a cell can collapse, and
+        the nearly incompressible model no longer describes the material.
+        """
+        g = self.viscous.g
+        J = (g[:, 0] * g[:, 3] - g[:, 1] * g[:, 2]) * g[:, 4]
+        i = int(np.argmin(J)) if J.size else -1
+        local = (float(J[i]), i) if J.size else (math.inf, -1)
+        where = np.full(2, np.nan)
+        if i >= 0:
+            from dolfinx.mesh import compute_midpoints
+            cell = self.qd.cells[i // (self.qd.npoints // len(self.qd.cells))]
+            where = compute_midpoints(self.msh, self.msh.topology.dim, np.array([cell], dtype=np.int32))[0, :2]
+        gathered = self.comm.allgather((local[0], where))
+        return min(gathered, key=lambda item: item[0])
 
     def displacement(self):
         u = fem.Function(self.Vu)

@@ -10,7 +10,7 @@ import pytest
 import xarray as xr
 
 from lce_core.parameters import load_case
-from lce_core.runner import EXIT_DIVERGED, EXIT_OK, run_case
+from lce_core.runner import EXIT_COLLAPSED, EXIT_DIVERGED, EXIT_OK, run_case
 
 ROOT = Path(__file__).resolve().parent.parent
 CANONICAL = ROOT / "config" / "cases" / "freedericksz-published.yaml"
@@ -93,6 +93,17 @@ def test_a_diverging_run_keeps_its_history_and_says_so(tmp_path):
     ds = _history(tmp_path)
     assert ds.attrs["status"].startswith("diverged at φ =")
     assert ds.sizes["time"] >= 1
+
+
+def test_a_collapsed_cell_ends_the_run_with_its_history(tmp_path):
+    # every J is below 1.5, so the first step already counts as collapsed
+    case = load_case(CANONICAL, {"numerics.collapse_jacobian": 1.5, "loading.steps": 20})
+    code, status = run_case(case, tmp_path, write_fields=False)
+    assert code == EXIT_COLLAPSED
+    ds = _history(tmp_path)
+    assert ds.attrs["status"].startswith("collapsed at φ =") and "numerics.collapse_jacobian" in status
+    assert ds.sizes["time"] == 2 and ds["min_jacobian"].values[-1] < 1.5
+    assert ds["min_jacobian"].attrs["units"] == "1"
 
 
 def test_cli_rejects_a_bad_case_file_without_a_traceback(tmp_path):

@@ -78,6 +78,9 @@ def test_homogeneous_patch_matches_material_point_integration(patch_solver):
     assert np.allclose(thetas, res["g"][1:, 0, 5], rtol=0, atol=1e-9)
     assert np.allclose(psi_neq, res["psi_neq"][1:, 0], rtol=1e-8)
     assert abs(thetas[-1] - math.radians(30.0)) > 0.05   # the director did turn
+    J, where = s.min_jacobian()                          # uniform J = det F in plane strain
+    assert J == pytest.approx(np.linalg.det(np.eye(2) + G), rel=1e-10)
+    assert 0.0 < where[0] < 1.0 and 0.0 < where[1] < 1.0
 
 
 @pytest.fixture(scope="module")
