@@ -43,7 +43,10 @@ def run_thresholds(ds: xr.Dataset) -> dict:
     if case == "buckling":
         amp = ds["midline_amplitude"].values
         out["buckling_critical_kV"] = th.slope_change(x, amp)
-        mode, coef = th.buckling_mode(ds["x"].values, ds["midline_deflection"].values[-1])
+        # the mode of the buckled shape once it has formed (amplitude at half its
+        # maximum), before late events such as a collapsing cell distort it
+        k = int(np.argmax(amp >= 0.5 * amp.max())) if amp.size else -1
+        mode, coef = th.buckling_mode(ds["x"].values, ds["midline_deflection"].values[k])
         out["buckling_mode"] = mode
         out["mode_coefficients"] = ";".join(f"{c:.3f}" for c in coef)
         out["max_deflection_over_Ly"] = float(amp[-1] / (ds.attrs["param_geometry_Lx"]

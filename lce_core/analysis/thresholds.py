@@ -12,7 +12,8 @@ Algorithms (each tested on synthetic curves in tests/test_analysis.py):
   range of slopes above 20 % of the steepest slope of the jump.
 - Buckling mode: the mid-line deflection w(x) of a clamped-clamped beam is
   projected on the clamped-clamped beam eigenmodes (Euler-Bernoulli); the mode
-  number is the one with the largest normalized coefficient.
+  number is the one with the largest normalized coefficient, taken at the
+  first step where the amplitude reaches half its maximum (the formed buckle).
 - Bending reversals: voltages where the tip rotation changes direction, i.e.
   interior extrema of rotation(φ) whose swing on both sides exceeds `min_swing`.
 """
