@@ -346,12 +346,12 @@ class LCESolver:
     def min_jacobian(self):
         """min J = det F over the quadrature points and the (nondimensional) centre of its cell.
 
-        With ψ_vol = K/2 (J-1)² (eq 58) the volumetric energy stays bounded as
-        J → 0 while the electric enthalpy -ε/2 J C⁻¹:(∇φ⊗∇φ) of a cell thinning
-        across a fixed potential drop goes like -εE²/(2J): the energy
-        K/2 (1-J)² - εE²/(2J) has a barrier at J²(1-J) = εE²/(2K), past which
-        the cell collapses and the nearly incompressible model no longer
-        describes the material.
+        The mixed form constrains J only through its projection on the degree-1
+        pressure space, so J can vary inside a cell at no volumetric cost;
+        where the field is strong the electric enthalpy -ε/2 J C⁻¹:(∇φ⊗∇φ) of
+        a thinning cell drives such a pattern until points lose most of their
+        volume, and the discrete solution no longer describes a nearly
+        incompressible material.
         """
         g = self.viscous.g
         J = (g[:, 0] * g[:, 3] - g[:, 1] * g[:, 2]) * g[:, 4]
