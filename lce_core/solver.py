@@ -20,6 +20,7 @@ import numpy as np
 import ufl
 from dolfinx import fem
 from dolfinx.fem import petsc as fem_petsc
+from dolfinx.mesh import compute_midpoints
 from mpi4py import MPI
 from petsc4py import PETSc
 
@@ -86,6 +87,7 @@ class LCESolver:
         self.t = 0.0
         self._rate = None
         self.last_residual = 0.0
+        self._jacobian_min = (1.0, np.full(2, np.nan))   # reference state: J = 1
 
     # ------------------------------------------------------------------ state
     def _collapse(self, i):
@@ -301,6 +303,7 @@ class LCESolver:
         self._rate = (self.w.x.array - self.w_n.x.array) / dt
         self.w_n.x.array[:] = self.w.x.array
         self.viscous.commit()
+        self._jacobian_min = self._locate_min_jacobian()
 
     def _rollback(self):
         self.w.x.array[:] = self.w_n.x.array
@@ -344,7 +347,8 @@ class LCESolver:
                 for k, v in out.items()}
 
     def min_jacobian(self):
-        """min J = det F over the quadrature points and the (nondimensional) centre of its cell.
+        """min J = det F over the quadrature points at the last accepted step, and the
+        (nondimensional) centre of its cell.
 
         The mixed form constrains J only through its projection on the degree-1
         pressure space, so J can vary inside a cell at no volumetric cost;
@@ -353,17 +357,19 @@ class LCESolver:
         volume, and the discrete solution no longer describes a nearly
         incompressible material.
         """
+        return self._jacobian_min
+
+    def _locate_min_jacobian(self):
+        """Global (min J, cell centre) from the branch arguments g of the converged iterate."""
         g = self.viscous.g
         J = (g[:, 0] * g[:, 3] - g[:, 1] * g[:, 2]) * g[:, 4]
-        i = int(np.argmin(J)) if J.size else -1
-        local = (float(J[i]), i) if J.size else (math.inf, -1)
-        where = np.full(2, np.nan)
-        if i >= 0:
-            from dolfinx.mesh import compute_midpoints
-            cell = self.qd.cells[i // (self.qd.npoints // len(self.qd.cells))]
-            where = compute_midpoints(self.msh, self.msh.topology.dim, np.array([cell], dtype=np.int32))[0, :2]
-        gathered = self.comm.allgather((local[0], where))
-        return min(gathered, key=lambda item: item[0])
+        local = (math.inf, np.full(2, np.nan))
+        if J.size:
+            i = int(np.argmin(J))
+            cell = self.qd.cells[i // len(self.qd.points)]
+            local = (float(J[i]), compute_midpoints(self.msh, self.msh.topology.dim,
+                                                    np.array([cell], dtype=np.int32))[0, :2])
+        return min(self.comm.allgather(local), key=lambda item: item[0])
 
     def displacement(self):
         u = fem.Function(self.Vu)

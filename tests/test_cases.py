@@ -35,8 +35,9 @@ def buckling_runs(tmp_path_factory):
     out = {}
     for r in (1.5, 2.1):
         d = tmp_path_factory.mktemp(f"buckling-r{r}")
-        out[r] = _run(d, "buckling-published.yaml", (EXIT_OK, EXIT_COLLAPSED, EXIT_DIVERGED), **{"geometry.nx": 20, "geometry.ny": 2,
-                      "loading.steps": 40, "output.midline_points": 41, "material.r": r})
+        out[r] = _run(d, "buckling-published.yaml", (EXIT_OK, EXIT_COLLAPSED, EXIT_DIVERGED),
+                      **{"geometry.nx": 20, "geometry.ny": 2, "loading.steps": 40,
+                         "output.midline_points": 41, "material.r": r})
     return out
 
 

@@ -45,7 +45,7 @@ def run_thresholds(ds: xr.Dataset) -> dict:
         out["buckling_critical_kV"] = th.slope_change(x, amp)
         # the mode of the buckled shape once it has formed (amplitude at half its
         # maximum), before late events such as a collapsing cell distort it
-        k = int(np.argmax(amp >= 0.5 * amp.max())) if amp.size else -1
+        k = int(np.argmax(amp >= 0.5 * amp.max()))
         mode, coef = th.buckling_mode(ds["x"].values, ds["midline_deflection"].values[k])
         out["buckling_mode"] = mode
         out["mode_coefficients"] = ";".join(f"{c:.3f}" for c in coef)
