@@ -14,7 +14,13 @@ def _parse_set(items):
         if "=" not in item:
             raise SystemExit(f"lce: --set takes section.key=value, got {item!r}")
         key, value = item.split("=", 1)
-        out[key] = yaml.safe_load(value)
+        value = yaml.safe_load(value)
+        if isinstance(value, str):
+            try:               # YAML 1.1 reads 1e-5 (no dot) as a string
+                value = float(value)
+            except ValueError:
+                pass
+        out[key] = value
     return out
 
 

@@ -15,7 +15,7 @@ import yaml
 
 EPS0 = 8.85e-12  # F/m, as used in the paper (Appendix B)
 
-CASE_TYPES = ("freedericksz", "bending", "buckling", "uniaxial")
+CASE_TYPES = ("freedericksz", "bending", "buckling", "uniaxial", "compression")
 PRESETS = ("published", "paper")
 
 
@@ -52,12 +52,15 @@ GEOMETRY_FIELDS = {
     "ny": ("1", "cells along y", int, 1),
     "cell": ("", "quadrilateral or triangle", str, ("quadrilateral", "triangle")),
     "electrode_height": ("1", "embedded electrode height y_e / Ly", float, 0.0),
+    "hold_midspan": ("", "hold u_y = 0 across x = Lx/2 (compression: selects the antisymmetric mode)",
+                     bool, None),
 }
 LOADING_FIELDS = {
     "rate": ("1/s", "normalized potential ramp rate dφ̃/dt", float, 1e-300),
     "phi_max": ("V", "final potential of the top electrode", float, 0.0),
     "strain_rate": ("1/s", "engineering strain rate (uniaxial)", float, 1e-300),
     "stretch_max": ("1", "final stretch (uniaxial)", float, 1.0),
+    "shortening": ("1", "final end shortening ΔL/L (compression)", float, 0.0),
     "steps": ("1", "number of equal load steps", int, 1),
 }
 NUMERICS_FIELDS = {
@@ -75,6 +78,14 @@ NUMERICS_FIELDS = {
     "collapse_jacobian": ("1", "the run stops (status `collapsed`) once J = det F falls below this "
                           "at a quadrature point; 0 disables", float, 0.0),
     "jit_opt": ("", "gcc optimisation for JIT kernels", str, ("-O0", "-O1", "-O2", "-O3")),
+    "stability": ("", "stability of every step from the quasi-static tangent: off, inertia (count of "
+                  "unstable modes), eigen (and the lowest eigenpairs)", str, ("off", "inertia", "eigen")),
+    "stability_eigenvalues": ("1", "lowest eigenvalues computed and recorded per step (eigen)", int, 1),
+    "critical_rtol": ("1", "bisection tolerance of the critical load, relative to its change from the "
+                      "reference state (electric loads: never coarser than 5 V)", float, 1e-8),
+    "branch_switching": ("", "at the critical point, add the critical eigenvector and follow the "
+                         "branch the spectrum selects", bool, None),
+    "branch_switch_amplitude": ("1", "size of that perturbation, max |u| / Ly", float, 0.0),
 }
 OUTPUT_FIELDS = {
     "fields": ("", "write VTX fields for ParaView", bool, None),
@@ -87,7 +98,8 @@ SECTIONS = {"material": MATERIAL_FIELDS, "geometry": GEOMETRY_FIELDS,
 _NUMERICS = {"u_degree": 2, "quadrature_degree": 4, "inertia": True, "newmark_gamma": 0.5,
              "newmark_beta": 0.25, "newton_rtol": 1e-9, "newton_atol": 1e-11, "newton_stall_tol": 1e-5,
              "newton_max_it": 12, "max_cuts": 8, "grow_after": 3,
-             "collapse_jacobian": 0.1, "jit_opt": "-O1"}
+             "collapse_jacobian": 0.1, "jit_opt": "-O1", "stability": "inertia",
+             "stability_eigenvalues": 4, "critical_rtol": 2e-3, "branch_switching": False, "branch_switch_amplitude": 1e-3}
 _OUTPUT = {"fields": True, "field_every": 10, "midline_points": 101}
 
 _MU0 = 0.7e6
@@ -108,6 +120,10 @@ _ELECTRIC_LOADING = {"rate": 1.0, "phi_max": 12e3, "steps": 200}
 _UNIAXIAL_GEOMETRY = {"Lx": 15e-3, "aspect_ratio": 5.0, "nx": 20, "ny": 4,
                       "cell": "quadrilateral", "electrode_height": 0.5}
 _UNIAXIAL_LOADING = {"strain_rate": 0.01, "stretch_max": 2.5, "steps": 150}
+# Euler strip: L/h = 20, four Q2 cells through the thickness resolve bending.
+_COMPRESSION_GEOMETRY = {"Lx": 20e-3, "aspect_ratio": 20.0, "nx": 80, "ny": 4,
+                         "cell": "quadrilateral", "electrode_height": 0.5, "hold_midspan": False}
+_COMPRESSION_LOADING = {"strain_rate": 1e-3, "shortening": 0.012, "steps": 24}
 
 
 def _preset(preset: str, case: str) -> dict:
@@ -135,6 +151,13 @@ def _preset(preset: str, case: str) -> dict:
         mat["branches"] = copy.deepcopy(_PAPER_BRANCHES)
         geo, load = dict(_UNIAXIAL_GEOMETRY), dict(_UNIAXIAL_LOADING)
         num["inertia"] = False
+    if case == "compression":
+        # a plain isotropic, incompressible hyperelastic strip (θ is held, no field)
+        mat.update(r=1.0, theta0=0.0, a0=0.0, k1=0.0, k2=0.0, eta0=0.0, density=0.0, branches=[])
+        geo, load = dict(_COMPRESSION_GEOMETRY), dict(_COMPRESSION_LOADING)
+        num["inertia"] = False
+    if case in ("bending", "buckling", "compression"):
+        num["stability"] = "eigen"      # global modes: their shapes are the result
     return {"material": mat, "geometry": geo, "loading": load, "numerics": num,
             "output": dict(_OUTPUT)}
 
@@ -235,13 +258,15 @@ class Case:
 
     @property
     def is_electric(self) -> bool:
-        return self.case != "uniaxial"
+        return self.case not in ("uniaxial", "compression")
 
     @property
     def duration(self) -> float:
         """Total time T [s] of the load ramp."""
         if self.is_electric:
             return self.loading["phi_max"] / self.scales.potential / self.loading["rate"]
+        if self.case == "compression":
+            return self.loading["shortening"] / self.loading["strain_rate"]
         return (self.loading["stretch_max"] - 1.0) / self.loading["strain_rate"]
 
     def flat(self) -> dict:

@@ -17,6 +17,7 @@ from mpi4py import MPI
 
 from .output import history_dataset, write_history
 from .solver import LCESolver
+from .stability import StabilityMonitor
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_COLLAPSED = 0, 1, 2, 3, 4
 
@@ -98,6 +99,25 @@ class FieldWriter:
         self.writer.close()
 
 
+def write_mode_field(solver, vec, path: Path):
+    """The critical eigenvector (displacement part [m, arbitrary scale], θ part [rad]) as VTX."""
+    import basix.ufl
+    from dolfinx import fem, io
+    msh = solver.msh
+    nown = solver.W.dofmap.index_map.size_local * solver.W.dofmap.index_map_bs
+    w = fem.Function(solver.W)
+    w.x.array[:nown] = vec.getArray(readonly=True)
+    w.x.scatter_forward()
+    V1 = fem.functionspace(msh, basix.ufl.element("Lagrange", msh.basix_cell(), 1, shape=(2,)))
+    u = fem.Function(V1, name="critical_mode_u")
+    u.interpolate(solver.displacement(w))
+    u.x.array[:] *= solver.scales.length
+    th = fem.Function(solver.V1, name="critical_mode_theta")
+    th.x.array[:] = w.x.array[solver.theta_map]
+    with io.VTXWriter(msh.comm, str(path), [u, th], engine="BP4") as vtx:
+        vtx.write(0.0)
+
+
 def _load_label(solver, value):
     if solver.setup.electric:
         return f"φ = {value * solver.scales.potential:.1f} V"
@@ -134,21 +154,32 @@ def run_case(case, out_dir: str | Path, comm=MPI.COMM_WORLD, write_fields=None, 
     dt_nom = T / case.loading["steps"]
     dt_min = dt_nom / 2.0 ** num["max_cuts"]     # the step never shrinks below this
     dt, easy = dt_nom, 0
-    records = [dict(_record(solver, 0, 0, 0.0, wall0))]
+    records = []
+    stability = None
     status, code = "completed", EXIT_OK
     step = 0
 
+    variables, profiles = solver.setup.history_variables(), solver.setup.history_profiles()
+
     def flush(st):
+        meta = _meta(solver, wall0)
+        if stability:
+            meta.update(stability.attributes())
         if comm.rank == 0:
-            ds = history_dataset(records, case, st, extra_meta=_meta(solver, wall0),
-                                 variables=solver.setup.history_variables(),
-                                 profiles=solver.setup.history_profiles())
+            ds = history_dataset(records, case, st, extra_meta=meta, variables=variables, profiles=profiles)
             write_history(out / "history.nc", ds)
 
     try:
+        if num["stability"] != "off":
+            stability = StabilityMonitor(solver, num, dt_nom, log)
+            variables.update(stability.history_variables())
+            profiles.update(stability.history_profiles())
+        records.append(_record(solver, 0, 0, 0.0, wall0, stability))
         while solver.t < T * (1.0 - 1e-12):
             dt_try = min(dt, T - solver.t)
             cuts = 0
+            if stability:
+                stability.before_step()
             while True:
                 its = solver.try_step(dt_try)
                 if its is not None:
@@ -159,7 +190,12 @@ def run_case(case, out_dir: str | Path, comm=MPI.COMM_WORLD, write_fields=None, 
                 log(f"  step {step + 1}: {solver.last_failure}; halving dt to {dt_try / 2:.3e} s")
                 dt_try /= 2.0
             step += 1
-            records.append(_record(solver, its, cuts, dt_try, wall0))
+            if stability:
+                had_critical = stability.critical is not None
+                stability.after_step()
+                if fields and stability.critical is not None and not had_critical:
+                    write_mode_field(solver, stability.critical.vector, out / "critical_mode.bp")
+            records.append(_record(solver, its, cuts, dt_try, wall0, stability))
             _check_collapse(solver, num["collapse_jacobian"])
             if cuts:
                 dt, easy = dt_try, 0
@@ -224,7 +260,7 @@ def _check_collapse(solver, j_min):
                          f"near (x, y) = ({x:.4f}, {y:.4f}) mm")
 
 
-def _record(solver, its, cuts, dt, wall0):
+def _record(solver, its, cuts, dt, wall0, stability=None):
     sc = solver.scales
     rec = {"time": solver.t, "newton_iterations": its, "newton_residual": solver.last_residual,
            "step_cuts": cuts, "dt": dt,
@@ -237,6 +273,8 @@ def _record(solver, its, cuts, dt, wall0):
     rec.update(solver.probes())
     rec.update(solver.integrals())
     rec.update(solver.setup.extra_history(solver))
+    if stability:
+        rec.update(stability.record())
     return rec
 
 

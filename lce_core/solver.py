@@ -305,6 +305,30 @@ class LCESolver:
         self.viscous.commit()
         self._jacobian_min = self._locate_min_jacobian()
 
+    def save_state(self) -> dict:
+        """A copy of everything a step changes (fields, Newmark vectors, branches, load)."""
+        return {"t": self.t, "dt": float(self.dt.value), "w": self.w.x.array.copy(),
+                "w_n": self.w_n.x.array.copy(), "u_n": self.u_n.x.array.copy(),
+                "v_n": self.v_n.x.array.copy(), "a_n": self.a_n.x.array.copy(),
+                "rate": None if self._rate is None else self._rate.copy(),
+                "residual": self.last_residual, "jacobian_min": self._jacobian_min,
+                "viscous": self.viscous.save_state()}
+
+    def restore_state(self, state: dict):
+        """Return to a state from `save_state` (boundary data follow its load)."""
+        self.t = state["t"]
+        self.dt.value = state["dt"]
+        for name in ("w", "w_n", "u_n", "v_n", "a_n"):
+            f = getattr(self, name)
+            f.x.array[:] = state[name]
+        self.w.x.scatter_forward()
+        self._rate = None if state["rate"] is None else state["rate"].copy()
+        self.last_residual = state["residual"]
+        self._jacobian_min = state["jacobian_min"]
+        self.viscous.restore_state(state["viscous"])
+        self.load.value = self.setup.load_value(self.t)
+        self.setup.on_load(self, self.t)
+
     def _rollback(self):
         self.w.x.array[:] = self.w_n.x.array
         self.viscous.rollback()
@@ -371,9 +395,10 @@ class LCESolver:
                                                     np.array([cell], dtype=np.int32))[0, :2])
         return min(self.comm.allgather(local), key=lambda item: item[0])
 
-    def displacement(self):
+    def displacement(self, w=None):
+        """u of the state (or of another Function `w` on the mixed space) on its own space."""
         u = fem.Function(self.Vu)
-        u.x.array[:] = self.w.x.array[self.u_map]
+        u.x.array[:] = (self.w if w is None else w).x.array[self.u_map]
         return u
 
     def director_angle(self):
@@ -399,10 +424,10 @@ class LCESolver:
         vals = self.probe.values(self.displacement())
         return np.array([vals[self.probe_names.index(n)] for n in names])
 
-    def displacement_at(self, points):
-        """Nondimensional u at arbitrary points (N, 2)."""
+    def displacement_at(self, points, w=None):
+        """Nondimensional u at arbitrary points (N, 2), of the state or of `w`."""
         key = np.asarray(points, dtype=float).tobytes()
         if getattr(self, "_extra_probe_key", None) != key:
             self._extra_probe = PointProbe(self.msh, points)
             self._extra_probe_key = key
-        return self._extra_probe.values(self.displacement())
+        return self._extra_probe.values(self.displacement(w))

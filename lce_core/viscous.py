@@ -266,8 +266,9 @@ class ViscousBranches:
         self.qd = qd
         self.branches = list(branches)             # (μ_i/μ0, τ_i [s])
         self.nb = len(self.branches)
-        self.carrier = point_carrier(self.nb * qd.npoints)
-        self.kernels = BranchKernels(self.carrier, consts, jit_options)
+        # no branches (a purely elastic solid): nothing to compile or update
+        self.kernels = (BranchKernels(point_carrier(self.nb * qd.npoints), consts, jit_options)
+                        if self.nb else None)
         self.stress = qd.function((NG,), "S_neq")
         self.tangent = qd.function((NG, NG), "A_neq")
         self.psi = qd.function((), "psi_neq")
@@ -315,6 +316,9 @@ class ViscousBranches:
         The tangent is formed only when asked for (`assemble_tangent`), so the
         last, converged Newton iteration does not pay for its condensation.
         """
+        if self.kernels is None:
+            self._g_last = self.g.copy()
+            return
         mu, c = self._branch_constants(dt)
         self.kernels.set_inputs(self.Fv_n.reshape(-1, NV), np.tile(self.g, (self.nb, 1)), c, mu, dt)
         # Predictor from the last tangent: the local Newton starts O(|Δg|²) off.
@@ -331,6 +335,8 @@ class ViscousBranches:
 
     def assemble_tangent(self):
         """Σ_i A_i, A_i = ∂S/∂g + ∂S/∂Fv dFv/dg with dFv/dg = -(∂R/∂Fv)^{-1} ∂R/∂g."""
+        if self.kernels is None:
+            return
         dR, dSdg, dSdv, dRdg = self._state
         dFv_dg = -np.linalg.solve(dR, dRdg)
         self._dFv_dg = dFv_dg.reshape(self.nb, -1, NV, NG)
@@ -344,6 +350,19 @@ class ViscousBranches:
         """Reject the step: Fv ← Fv_n (the predictor restarts from the last accepted state)."""
         self.Fv = np.array(self.Fv_n, copy=True)
         self._dFv_dg = np.zeros_like(self._dFv_dg)
+
+    def save_state(self) -> dict:
+        """Copies of the branch state and of the point data the forms read."""
+        funcs = {k: getattr(self, k).x.array.copy() for k in ("stress", "tangent", "psi", "dissipation")}
+        arrays = {k: np.array(getattr(self, k), copy=True) for k in ("Fv", "Fv_n", "_dFv_dg", "_g_last", "g")}
+        return {"functions": funcs, "arrays": arrays, "local": self._state}
+
+    def restore_state(self, state: dict):
+        for k, v in state["functions"].items():
+            getattr(self, k).x.array[:] = v
+        for k, v in state["arrays"].items():
+            setattr(self, k, np.array(v, copy=True))
+        self._state = state["local"]      # replaced, never modified in place, by `update`
 
     def max_det_drift(self):
         """max |det Fv - 1| over branches and points (isochoric flow check)."""

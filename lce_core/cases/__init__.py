@@ -4,10 +4,12 @@ Each case type is a `Setup` subclass; `setup_for(case)` picks it by name.
 """
 from .base import Setup
 from .bilayer import Bending, Buckling
+from .compression import Compression
 from .freedericksz import Freedericksz
 from .uniaxial import Uniaxial
 
-SETUPS = {"freedericksz": Freedericksz, "bending": Bending, "buckling": Buckling, "uniaxial": Uniaxial}
+SETUPS = {"freedericksz": Freedericksz, "bending": Bending, "buckling": Buckling, "uniaxial": Uniaxial,
+          "compression": Compression}
 
 
 def setup_for(case) -> Setup:

@@ -80,6 +80,12 @@ class Setup:
         """Units and long names of `extra_history` scalars: name → (units, long_name)."""
         return {}
 
+    def mode_profile(self, solver, w):
+        """(x, u_y) along the case's mid-line for a mode shape `w` on the mixed space, from
+        which a global mode's clamped-clamped mode number is read; None where the case
+        has no such mode numbering."""
+        return None
+
     def history_profiles(self):
         """Array-valued history: name → (coord, coord values, units, long_name, coord units)."""
         return {}

@@ -103,11 +103,17 @@ class Buckling(Bilayer):
     def midline_y(self):
         return self.y_e
 
+    def midline_points(self):
+        x = self.midline_x()
+        return np.stack([x, np.full(x.size, self.midline_y())], axis=1)
+
     def extra_history(self, solver):
         out = super().extra_history(solver)
-        pts = np.stack([self.midline_x(), np.full(self.midline_x().size, self.midline_y())], axis=1)
-        out["midline_deflection"] = solver.displacement_at(pts)[:, 1] * self.case.Ly
+        out["midline_deflection"] = solver.displacement_at(self.midline_points())[:, 1] * self.case.Ly
         return out
+
+    def mode_profile(self, solver, w):
+        return self.midline_x(), solver.displacement_at(self.midline_points(), w)[:, 1]
 
     def history_profiles(self):
         return {"midline_deflection": ("x", self.midline_x() * self.case.Ly, "m",

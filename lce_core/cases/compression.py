@@ -1,0 +1,67 @@
+"""Clamped-clamped strip under imposed end shortening (plane strain, no field).
+
+The check of the stability analysis against Euler buckling: a straight strip
+of length L and thickness h, both ends clamped, the right end pushed in by
+u_x = (λ - 1) L with u_y = 0. The director is held at θ0 everywhere and φ = 0,
+so the strip is a plain hyperelastic solid (the `compression` preset also sets
+r = 1, a0 = 0 and no branches: isotropic, incompressible). A thin strip
+buckles at the end shortening ε = π²/3 (h/L)² (mode 1, symmetric); with the
+mid-span transverse displacement held (`geometry.hold_midspan`), the first
+mode is suppressed and it buckles antisymmetrically (mode 2, ε ≈ 2.05 times
+higher). Shear deformation lowers both by a few per cent at L/h = 20.
+"""
+import numpy as np
+from dolfinx import fem
+
+from .base import Setup
+
+
+class Compression(Setup):
+    electric = False
+
+    def load_value(self, t):
+        """Imposed stretch λ = 1 - (strain rate) t."""
+        return 1.0 - self.case.loading["strain_rate"] * t
+
+    def boundary_conditions(self, W, msh, load):
+        tol = 1e-8
+        lx = self.lx
+        self.push = fem.Constant(msh, 0.0)
+        zero = fem.Constant(msh, 0.0)
+        theta0 = fem.Constant(msh, float(np.radians(self.case.material["theta0"])))
+        Wu, Wth, Wphi = W.sub(0), W.sub(2), W.sub(3)
+        left = lambda x: np.isclose(x[0], 0.0, atol=tol)  # noqa: E731
+        right = lambda x: np.isclose(x[0], lx, atol=tol)  # noqa: E731
+        everywhere = lambda x: np.ones(x.shape[1], dtype=bool)  # noqa: E731
+        bcs = self.clamp(W, msh, left) + [
+            fem.dirichletbc(self.push, self.dofs_on(Wu.sub(0), msh, right), Wu.sub(0)),
+            fem.dirichletbc(zero, self.dofs_on(Wu.sub(1), msh, right), Wu.sub(1)),
+            fem.dirichletbc(theta0, self.dofs_on(Wth, msh, everywhere, boundary=False), Wth),
+            fem.dirichletbc(zero, self.dofs_on(Wphi, msh, everywhere, boundary=False), Wphi)]
+        if self.case.geometry["hold_midspan"]:
+            mid = lambda x: np.isclose(x[0], 0.5 * lx, atol=tol)  # noqa: E731
+            bcs.append(fem.dirichletbc(zero, self.dofs_on(Wu.sub(1), msh, mid, boundary=False), Wu.sub(1)))
+        return bcs
+
+    def on_load(self, solver, t):
+        self.push.value = (self.load_value(t) - 1.0) * self.lx
+
+    def probe_points(self):
+        return {"lambda1": (0.25 * self.lx, 0.5 * self.ly), "theta": (0.25 * self.lx, 0.5 * self.ly)}
+
+    def midline_points(self):
+        x = np.linspace(0.0, self.lx, self.case.output["midline_points"])
+        return np.stack([x, np.full(x.size, 0.5 * self.ly)], axis=1)
+
+    def mode_profile(self, solver, w):
+        pts = self.midline_points()
+        return pts[:, 0], solver.displacement_at(pts, w)[:, 1]
+
+    def extra_history(self, solver):
+        return {"stretch": self.load_value(solver.t),
+                "midline_amplitude": float(np.abs(solver.displacement_at(self.midline_points())[:, 1]).max()
+                                           * self.case.Ly)}
+
+    def history_variables(self):
+        return {"stretch": ("1", "imposed stretch λ = L/Lx"),
+                "midline_amplitude": ("m", "max |u_y| along the mid-line y = Ly/2")}

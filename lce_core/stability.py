@@ -1,0 +1,473 @@
+"""Stability of the quasi-static incremental problem of a step.
+
+One backward-Euler step with the Maxwell branches condensed at the quadrature
+points is a stationary point of an incremental functional Π_Δt(u, p, θ, φ);
+the Newton tangent is its Hessian plus terms that always stabilise: the
+Newmark mass ρ/(βΔt²), the director viscosity γ1/Δt and the Kelvin-Voigt
+term η0/Δt. Those grow without bound as Δt → 0 and come from no energy, so
+the state is assessed without them (their Constants are zeroed while the
+tangent is assembled); the branches stay in at the step's actual Δt, which is
+how the ramp rate enters the spectrum (relaxed branches at slow ramps give a
+softer tangent).
+
+The tangent is a saddle-point matrix: the p block is -M_p/K and the φ block
+-∫∇δφ·(J F⁻¹ D_n F⁻ᵀ)∇Δφ, both negative definite, and p and φ do not couple.
+By Sylvester's law of inertia on the Schur complement, the full tangent has
+n_p + n_φ,free negative eigenvalues plus those of the Hessian reduced on
+(u, θ) (p and φ eliminated, i.e. at fixed electrode potentials). So
+
+    unstable count = negatives of LDLᵀ(tangent) - n_p - n_φ,free,
+
+and the reduced Hessian's lowest eigenpairs are those of the pencil
+(tangent, B) with B the L² mass on the u and θ dofs and zero on p, φ and
+Dirichlet dofs (their eigenvalues are infinite and drop out of a
+shift-invert solve).
+
+Symmetry: the equilibrium terms are the Hessian of one functional and are
+symmetric, but the condensed branch tangent is not (backward Euler on eq 75
+is not an incremental potential), so the assembled tangent is slightly
+non-symmetric. Stability in the energy sense asks whether the second
+variation δwᵀ A δw can be negative, and that quadratic form sees only the
+symmetric part (A + Aᵀ)/2; it is what is factorised and solved here, and the
+relative size of the skew part is recorded with every assessment.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import ufl
+from dolfinx import fem
+from dolfinx.fem import petsc as fem_petsc
+from mpi4py import MPI
+from petsc4py import PETSc
+from slepc4py import SLEPc
+
+from .analysis.thresholds import buckling_mode
+
+MODES = ("off", "inertia", "eigen")
+INSTABILITIES = ("none", "buckling", "pullin", "director-fold")
+
+# Classification of an eigenvector (see `classify`).
+DIRECTOR_SHARE = 0.5      # θ part of its B-norm above this: a director fold
+LOCAL_NODES = 0.02        # "a few cells": the top 2 % of the nodes ...
+LOCAL_SHARE = 0.5         # ... carrying more than half of |u|²: localised
+
+
+@dataclass
+class Assessment:
+    """Stability of one state: unstable count, lowest eigenvalues, skew part."""
+    unstable_count: int
+    eigenvalues: np.ndarray                  # lowest reduced-Hessian eigenvalues (NaN: not computed)
+    asymmetry: float                         # ‖A - Aᵀ‖_F / ‖A + Aᵀ‖_F
+    vectors: list = field(default_factory=list, repr=False)   # eigenvectors (PETSc Vec in W)
+
+
+@dataclass
+class CriticalPoint:
+    """The first loss of stability of a run, located by bisection in load."""
+    load: float                 # load of the first unstable state (nondimensional)
+    bracket: tuple              # (stable, unstable) loads
+    eigenvalue: float
+    instability: str            # one of INSTABILITIES
+    mode: int                   # clamped-clamped mode number of a global mode, else 0
+    parity: float               # +1 symmetric, -1 antisymmetric about mid-span (global modes)
+    location: tuple             # (x, y) [nondimensional] of the largest amplitude
+    director_share: float
+    local_share: float
+    mode_coefficients: np.ndarray
+    vector: object = field(repr=False, default=None)
+
+
+class StabilityAnalysis:
+    """Inertia count and lowest eigenpairs of the quasi-static tangent of a solver's state."""
+
+    def __init__(self, solver, mode: str, n_eigs: int = 4):
+        if mode not in MODES[1:]:
+            raise ValueError(f"stability mode must be one of {', '.join(MODES[1:])}, got {mode!r}")
+        self.solver = solver
+        self.mode = mode
+        self.n_eigs = n_eigs
+        self.comm = solver.comm
+        self.A = fem_petsc.create_matrix(solver.J_form)
+        self.B = self._mass_matrix()
+        self.expected_negatives = self._saddle_negatives()
+        self._ksp = None
+        self._eps = None
+
+    # ------------------------------------------------------------ set-up
+    def _mass_matrix(self):
+        """B = ∫ (δu·Δu + δθ Δθ) dx; zero rows and columns on p, φ and Dirichlet dofs."""
+        s = self.solver
+        v, dw = ufl.TestFunction(s.W), ufl.TrialFunction(s.W)
+        vs, ws = ufl.split(v), ufl.split(dw)
+        m = (ufl.inner(ws[0], vs[0]) + ws[2] * vs[2]) * ufl.dx(domain=s.msh)
+        B = fem_petsc.assemble_matrix(fem.form(m, jit_options=s.jit), bcs=s.bcs, diag=0.0)
+        B.assemble()
+        return B
+
+    def _saddle_negatives(self):
+        """n_p + n_φ,free over all ranks: the negatives a stable state's tangent has."""
+        s = self.solver
+        nown = s.W.dofmap.index_map.size_local * s.W.dofmap.index_map_bs
+        constrained = np.zeros(nown, dtype=bool)
+        for bc in s.bcs:
+            dofs, first_ghost = bc.dof_indices()
+            constrained[dofs[:first_ghost]] = True
+        count = 0
+        for i in (1, 3):                                # p, φ
+            dofs = s.W.sub(i).collapse()[1]
+            dofs = np.asarray(dofs)[np.asarray(dofs) < nown]
+            count += int(np.count_nonzero(~constrained[dofs]))
+        return self.comm.allreduce(count)
+
+    def _factor_options(self, prefix):
+        opts = PETSc.Options()
+        # ICNTL(13) = 1: no ScaLAPACK root, so MUMPS reports the inertia of the whole
+        # factor; ICNTL(24) = 1: detect null pivots at a singular (critical) state.
+        opts[f"{prefix}mat_mumps_icntl_13"] = 1
+        opts[f"{prefix}mat_mumps_icntl_24"] = 1
+
+    def _cholesky(self, ksp, prefix):
+        ksp.setOptionsPrefix(prefix)
+        ksp.setType("preonly")
+        pc = ksp.getPC()
+        pc.setType("cholesky")
+        pc.setFactorSolverType("mumps")
+        self._factor_options(prefix)
+        ksp.setFromOptions()
+
+    # ------------------------------------------------------------ tangent
+    def quasi_static_tangent(self):
+        """Symmetric part of the consistent tangent without inertia and viscous regularisation."""
+        s = self.solver
+        s.viscous.assemble_tangent()              # condensed branches at the converged state
+        c = s.c
+        saved = {k: float(getattr(c, k).value) for k in ("rho", "eta0", "gamma_rot")}
+        try:
+            for k in saved:
+                getattr(c, k).value = 0.0
+            self.A.zeroEntries()
+            fem_petsc.assemble_matrix(self.A, s.J_form, bcs=s.bcs)
+            self.A.assemble()
+        finally:
+            for k, v in saved.items():
+                getattr(c, k).value = v
+        S = self.A.copy()
+        S.transpose()                             # Aᵀ
+        S.axpy(1.0, self.A)                       # A + Aᵀ
+        skew = S.copy()
+        skew.axpy(-2.0, self.A)                   # Aᵀ - A
+        total = S.norm(PETSc.NormType.FROBENIUS)
+        asym = skew.norm(PETSc.NormType.FROBENIUS) / total if total > 0 else 0.0
+        skew.destroy()
+        S.scale(0.5)
+        S.setOption(PETSc.Mat.Option.SYMMETRIC, True)
+        return S, asym
+
+    # ------------------------------------------------------------ assess
+    def assess(self, eigen: bool | None = None) -> Assessment:
+        """Unstable count of the current (converged) state; eigenpairs in `eigen` mode."""
+        eigen = (self.mode == "eigen") if eigen is None else eigen
+        S, asym = self.quasi_static_tangent()
+        vals = np.full(self.n_eigs, np.nan)
+        vectors = []
+        if eigen:
+            nneg, vals, vectors = self._eigen(S)
+        else:
+            nneg = self._inertia(S)
+        S.destroy()
+        return Assessment(nneg - self.expected_negatives, vals, asym, vectors)
+
+    def _inertia(self, S):
+        if self._ksp is None:
+            self._ksp = PETSc.KSP().create(self.comm)
+            self._cholesky(self._ksp, "lce_inertia_")
+        self._ksp.setOperators(S)
+        self._ksp.setUp()
+        nneg, _, _ = self._ksp.getPC().getFactorMatrix().getInertia()
+        return int(nneg)
+
+    def _eigen(self, S):
+        """Lowest eigenpairs of the pencil (S, B) by shift-invert at σ = 0.
+
+        The factorisation of S - 0·B = S that the spectral transform makes also
+        gives the inertia, so eigen mode factorises once per state.
+        """
+        if self._eps is None:
+            eps = SLEPc.EPS().create(self.comm)
+            eps.setProblemType(SLEPc.EPS.ProblemType.GHEP)   # B is only semi-definite: purified
+            eps.setDimensions(self.n_eigs, PETSc.DECIDE)
+            eps.setTarget(0.0)
+            eps.setWhichEigenpairs(SLEPc.EPS.Which.TARGET_REAL)
+            eps.setTolerances(1e-9, 500)
+            st = eps.getST()
+            st.setType(SLEPc.ST.Type.SINVERT)
+            st.setShift(0.0)
+            self._cholesky(st.getKSP(), "lce_eigen_")
+            self._eps = eps
+        eps = self._eps
+        eps.setOperators(S, self.B)
+        eps.solve()
+        nneg, _, _ = eps.getST().getKSP().getPC().getFactorMatrix().getInertia()
+        pairs = []
+        for i in range(min(eps.getConverged(), self.n_eigs)):
+            v = S.createVecRight()
+            lam = eps.getEigenpair(i, v).real
+            pairs.append((lam, v))
+        pairs.sort(key=lambda p: p[0])
+        vals = np.full(self.n_eigs, np.nan)
+        vals[:len(pairs)] = [p[0] for p in pairs]
+        return int(nneg), vals, [p[1] for p in pairs]
+
+    # ------------------------------------------------------------ classify
+    def classify(self, vec) -> dict:
+        """Kind of instability an eigenvector describes.
+
+        - director fold: most of its B-norm in θ (the nearly pointwise θ balance
+          h(θ) = 0 losing its stiffness at a node), not a deformation mode;
+        - localised (pull-in, creasing, electrode corner): more than half of |u|²
+          on the top 2 % of the nodes;
+        - otherwise global buckling, with the case's mode number (mid-line u_y
+          projected on clamped-clamped modes; 0 where the case has none).
+        """
+        s = self.solver
+        comm = self.comm
+        nown = s.W.dofmap.index_map.size_local * s.W.dofmap.index_map_bs
+        Bx = self.B.createVecLeft()
+        self.B.mult(vec, Bx)
+        x, bx = vec.getArray(readonly=True), Bx.getArray(readonly=True)
+        # vec is in PETSc (owned) layout, which is the owned part of the local layout
+        u_map, th_map = s.u_map, s.theta_map
+        u_own, th_own = u_map[u_map < nown], th_map[th_map < nown]
+        norm_u = comm.allreduce(float(np.dot(x[u_own], bx[u_own])))
+        norm_th = comm.allreduce(float(np.dot(x[th_own], bx[th_own])))
+        Bx.destroy()
+        director_share = norm_th / max(norm_u + norm_th, 1e-300)
+        # nodal |u|² and |θ| with their coordinates, gathered (a few 10^4 nodes at most)
+        w = fem.Function(s.W)
+        w.x.array[:nown] = x
+        w.x.scatter_forward()
+        u_nodes = w.x.array[u_map].reshape(-1, 2)
+        X = s.Vu.tabulate_dof_coordinates()[:, :2]
+        n_owned_nodes = s.Vu.dofmap.index_map.size_local
+        amp = np.sum(u_nodes[:n_owned_nodes] ** 2, axis=1)
+        amp_all = np.concatenate(comm.allgather(amp))
+        X_all = np.concatenate(comm.allgather(X[:n_owned_nodes]))
+        top = max(4, int(math.ceil(LOCAL_NODES * amp_all.size)))
+        order = np.argsort(amp_all)[::-1]
+        local_share = float(amp_all[order[:top]].sum() / max(amp_all.sum(), 1e-300))
+        if director_share > DIRECTOR_SHARE:
+            th = w.x.array[th_map]
+            Xt = s.V1.tabulate_dof_coordinates()[:, :2]
+            nt = s.V1.dofmap.index_map.size_local
+            th_all = np.concatenate(comm.allgather(np.abs(th[:nt])))
+            Xt_all = np.concatenate(comm.allgather(Xt[:nt]))
+            where = tuple(Xt_all[int(np.argmax(th_all))]) if th_all.size else (math.nan, math.nan)
+            kind = "director-fold"
+        else:
+            where = tuple(X_all[order[0]]) if amp_all.size else (math.nan, math.nan)
+            kind = "pullin" if local_share > LOCAL_SHARE else "buckling"
+        mode, parity, coef = 0, math.nan, np.zeros(4)
+        profile = s.setup.mode_profile(s, w)
+        if profile is not None and kind == "buckling":
+            xs, uy = profile
+            mode, coef = buckling_mode(xs, uy)
+            parity = float(np.dot(uy, uy[::-1]) / max(np.dot(uy, uy), 1e-300))
+        return {"instability": kind, "mode": int(mode), "parity": parity, "location": where,
+                "director_share": director_share, "local_share": local_share,
+                "mode_coefficients": np.asarray(coef)}
+
+    def destroy(self):
+        for obj in (self._ksp, self._eps, self.A, self.B):
+            if obj is not None:
+                obj.destroy()
+
+
+def load_tolerance(setup, load, rtol):
+    """Bisection tolerance on the load: `rtol` of its change from the reference
+    state, and never coarser than 5 V for an electric load (nondimensional units)."""
+    if setup.electric:
+        return min(rtol * abs(load), 5.0 / setup.case.scales.potential)
+    return rtol * abs(load - 1.0)
+
+
+def locate_critical(solver, stability, stable, unstable, count_stable, rtol=2e-3,
+                    log=lambda m: None, max_bisections=30):
+    """Bisect in load between a stable and an unstable saved state, re-solving
+    from the stable side each time (not interpolating).
+
+    Returns (critical point, state of the first unstable point found). The
+    solver is left in that unstable state.
+    """
+    setup = solver.setup
+    lo, hi = stable, unstable
+    for _ in range(max_bisections):
+        l_lo, l_hi = setup.load_value(lo["t"]), setup.load_value(hi["t"])
+        if abs(l_hi - l_lo) <= load_tolerance(setup, l_hi, rtol):
+            break
+        solver.restore_state(lo)
+        its = solver.try_step(0.5 * (hi["t"] - lo["t"]))
+        if its is None:        # no equilibrium at the mid-load: keep the bracket
+            log(f"  stability: bisection step failed ({solver.last_failure}); bracket kept")
+            break
+        a = stability.assess(eigen=False)
+        if a.unstable_count > count_stable:
+            hi = solver.save_state()
+        else:
+            lo = solver.save_state()
+    solver.restore_state(hi)
+    a = stability.assess(eigen=True)
+    if not a.vectors:
+        raise RuntimeError("stability: no eigenpair converged at the critical point")
+    # the eigenvector of the (most) negative eigenvalue is the mode that went unstable
+    i = int(np.nanargmin(a.eigenvalues[:len(a.vectors)]))
+    info = stability.classify(a.vectors[i])
+    cp = CriticalPoint(load=setup.load_value(hi["t"]),
+                       bracket=(setup.load_value(lo["t"]), setup.load_value(hi["t"])),
+                       eigenvalue=float(a.eigenvalues[i]), vector=a.vectors[i], **info)
+    return cp, hi
+
+
+class StabilityMonitor:
+    """Stability of every accepted step of a run: the record, the first critical
+    point (bisection in load) and, optionally, branch switching onto its mode."""
+
+    def __init__(self, solver, numerics, dt, log=lambda m: None):
+        self.solver = solver
+        # the reference state's branches at the first step's Δt (the point data are
+        # otherwise only filled by the first Newton iteration)
+        solver.dt.value = dt
+        solver.update_constitutive()
+        self.log = log
+        self.analysis = StabilityAnalysis(solver, numerics["stability"], numerics["stability_eigenvalues"])
+        self.switch = numerics["branch_switching"]
+        self.amplitude = numerics["branch_switch_amplitude"]
+        self.rtol = numerics["critical_rtol"]
+        self.critical: CriticalPoint | None = None
+        self.time = 0.0              # assessments of the accepted steps [s]
+        self.bisection_time = 0.0    # locating the critical point: re-solves and assessments [s]
+        self._before = None
+        self._last = self._assess()
+        self.log(f"stability ({self.analysis.mode}): {self._describe(self._last)} at the start "
+                 f"({self.analysis.expected_negatives} negatives owed to p and free φ)")
+
+    def _assess(self, eigen=None):
+        t0 = time.perf_counter()
+        a = self.analysis.assess(eigen)
+        self.time += time.perf_counter() - t0
+        return a
+
+    @staticmethod
+    def _describe(a):
+        eig = "" if np.all(np.isnan(a.eigenvalues)) else \
+            ", lowest eigenvalues " + " ".join(f"{v:.3e}" for v in a.eigenvalues)
+        return f"{a.unstable_count} unstable mode(s){eig}"
+
+    def before_step(self):
+        """Keep the last accepted state while no critical point is known (bisection starts there)."""
+        if self.critical is None:
+            self._before = self.solver.save_state()
+
+    def after_step(self):
+        """Assess the new state; at the first rise of the unstable count locate the critical point."""
+        a = self._assess()
+        if self.critical is None and self._before is not None and \
+                a.unstable_count > self._last.unstable_count:
+            t0 = time.perf_counter()
+            after = self.solver.save_state()
+            cp, unstable = locate_critical(self.solver, self.analysis, self._before, after,
+                                           self._last.unstable_count, self.rtol, self.log)
+            self.critical = cp
+            self.log(f"  stability: critical load {self._load_label(cp.load)} "
+                     f"(bracket {self._load_label(cp.bracket[0])} - {self._load_label(cp.bracket[1])}): "
+                     f"{cp.instability}, mode {cp.mode}, eigenvalue {cp.eigenvalue:.3e}, "
+                     f"θ share {cp.director_share:.2f}, top-node share {cp.local_share:.2f}")
+            if self.switch:
+                self._perturb(cp.vector)
+                a = self._assess()
+            else:
+                self.solver.restore_state(after)
+            self.bisection_time = time.perf_counter() - t0
+        self._last = a
+        self._before = None
+
+    def _perturb(self, vec):
+        """w ← w + a v on the unstable state (and on its committed copies, so that no
+        velocity is created): the next step follows the branch of that mode."""
+        s = self.solver
+        nown = s.W.dofmap.index_map.size_local * s.W.dofmap.index_map_bs
+        x = vec.getArray(readonly=True)
+        du = np.zeros_like(s.w.x.array)
+        du[:nown] = x
+        f = fem.Function(s.W)
+        f.x.array[:] = du
+        f.x.scatter_forward()
+        du = f.x.array
+        u = du[s.u_map]
+        umax = s.comm.allreduce(float(np.max(np.abs(u))) if u.size else 0.0, op=MPI.MAX)
+        i = int(np.argmax(np.abs(u))) if u.size else 0
+        sign = 1.0 if (u.size == 0 or u[i] >= 0) else -1.0
+        sign = s.comm.bcast(sign, root=0)
+        scale = sign * self.amplitude / max(umax, 1e-300)
+        s.w.x.array[:] += scale * du
+        s.w_n.x.array[:] += scale * du
+        s.u_n.x.array[:] += scale * u
+        s.w.x.scatter_forward()
+        self.log(f"  stability: branch switching, critical mode added with max |u| = {self.amplitude:g} Ly")
+
+    def _load_label(self, load):
+        s = self.solver
+        if s.setup.electric:
+            return f"{load * s.scales.potential:.1f} V"
+        return f"λ = {load:.6f}"
+
+    # ------------------------------------------------------------ output
+    def record(self) -> dict:
+        a = self._last
+        return {"unstable_count": a.unstable_count, "stability_eigenvalues": a.eigenvalues.copy(),
+                "tangent_asymmetry": a.asymmetry}
+
+    def history_variables(self) -> dict:
+        return {"unstable_count": ("1", "negative eigenvalues of the quasi-static Hessian reduced on (u, θ)"),
+                "tangent_asymmetry": ("1", "‖A - Aᵀ‖/‖A + Aᵀ‖ of the quasi-static tangent")}
+
+    def history_profiles(self) -> dict:
+        n = self.analysis.n_eigs
+        return {"stability_eigenvalues": (
+            "eig", np.arange(n), "1",
+            "lowest eigenvalues of the quasi-static Hessian reduced on (u, θ), per unit "
+            "L2-norm of (u/Ly, θ), in units of μ0/Ly² (NaN: not computed)", "1")}
+
+    def attributes(self) -> dict:
+        """critical_load [V or 1], critical_mode, instability, critical_location [m] (+ details)."""
+        s = self.solver
+        out = {"stability_mode": self.analysis.mode, "stability_time_s": self.time,
+               "stability_bisection_time_s": self.bisection_time,
+               "stability_saddle_negatives": self.analysis.expected_negatives}
+        cp = self.critical
+        electric = s.setup.electric
+        unit = "V" if electric else "1"
+        scale = s.scales.potential if electric else 1.0
+        if cp is None:
+            out.update(critical_load=np.nan, critical_load_units=unit, critical_mode=0,
+                       instability="none", critical_location=[np.nan, np.nan],
+                       critical_location_units="m")
+            return out
+        out.update(critical_load=cp.load * scale, critical_load_units=unit,
+                   critical_bracket=[b * scale for b in cp.bracket],
+                   critical_mode=cp.mode if cp.instability == "buckling" else 0,
+                   instability=cp.instability,
+                   critical_location=[float(v) * s.scales.length for v in cp.location],
+                   critical_location_units="m",
+                   critical_eigenvalue=cp.eigenvalue,
+                   critical_parity=cp.parity,
+                   critical_director_share=cp.director_share,
+                   critical_local_share=cp.local_share,
+                   critical_mode_coefficients=[float(c) for c in cp.mode_coefficients])
+        return out
+
+    def destroy(self):
+        self.analysis.destroy()
