@@ -1,0 +1,141 @@
+"""Stability from the quasi-static tangent: Euler buckling, Sylvester counts, classification."""
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from lce_core.analysis.aggregate import load_history
+from lce_core.parameters import load_case
+from lce_core.runner import EXIT_COLLAPSED, EXIT_DIVERGED, EXIT_OK, run_case
+from lce_core.solver import LCESolver
+from lce_core.stability import StabilityAnalysis
+
+CASES = Path(__file__).resolve().parent.parent / "config" / "cases"
+
+
+def euler_strain(slenderness):
+    """Critical end shortening of a thin clamped-clamped strip, π²/3 (h/L)²."""
+    return math.pi**2 / 3.0 / slenderness**2
+
+
+def _strip(tmp_path, slenderness, hold=False, reach=1.4, steps=14):
+    over = {"geometry.aspect_ratio": float(slenderness), "geometry.nx": 4 * slenderness,
+            "geometry.hold_midspan": hold, "loading.steps": steps,
+            "loading.shortening": reach * euler_strain(slenderness) * (2.05 if hold else 1.0),
+            "numerics.critical_rtol": 1e-5}
+    code, status = run_case(load_case(CASES / "euler-strip.yaml", over), tmp_path, write_fields=False)
+    assert code == EXIT_OK, status
+    ds = load_history(tmp_path / "history.nc")
+    return ds, 1.0 - float(ds.attrs["critical_load"])
+
+
+@pytest.fixture(scope="module")
+def strips(tmp_path_factory):
+    return {key: _strip(tmp_path_factory.mktemp(f"strip-{key[0]}-{key[1]}"), *key)
+            for key in ((20, False), (40, False), (20, True))}
+
+
+def test_clamped_strip_buckles_at_the_euler_strain_in_the_first_mode(strips):
+    ds20, eps20 = strips[(20, False)]
+    ds40, eps40 = strips[(40, False)]
+    err20, err40 = abs(eps20 / euler_strain(20) - 1.0), abs(eps40 / euler_strain(40) - 1.0)
+    assert err20 < 0.05
+    assert err40 < err20                # the thinner strip is closer to the beam limit
+    for ds in (ds20, ds40):
+        assert ds.attrs["instability"] == "buckling"
+        assert int(ds.attrs["critical_mode"]) == 1
+        assert float(ds.attrs["critical_parity"]) > 0.9          # symmetric about mid-span
+    # the count is 0 before the critical shortening and 1 after it (first mode only)
+    count, lam = ds20["unstable_count"].values, ds20["stretch"].values
+    assert np.all(count[lam > 1.0 - eps20] == 0) and count[-1] == 1
+    ev = ds20["stability_eigenvalues"].values[:, 0]
+    assert ev[0] > 0 > ev[-1]
+
+
+def test_holding_mid_span_selects_the_antisymmetric_mode(strips):
+    ds, eps = strips[(20, True)]
+    _, eps1 = strips[(20, False)]
+    assert int(ds.attrs["critical_mode"]) == 2
+    assert float(ds.attrs["critical_parity"]) < -0.9
+    # clamped-clamped column: second critical load 8.18 π² EI / L² against 4 π² EI / L²
+    # (ratio 2.046); shear deformation lowers the shorter second mode more
+    assert 0.9 * 2.046 < eps / eps1 < 2.046
+
+
+@pytest.fixture(scope="module")
+def strip_solver():
+    case = load_case(CASES / "euler-strip.yaml", {"geometry.nx": 40, "geometry.ny": 2,
+                                                  "loading.shortening": 0.02, "loading.steps": 10})
+    s = LCESolver(case, comm=MPI.COMM_SELF)
+    return s, StabilityAnalysis(s, "eigen", n_eigs=6)
+
+
+def _step_to(solver, shortening):
+    rate = solver.case.loading["strain_rate"]
+    while solver.t < shortening / rate * (1.0 - 1e-12):
+        assert solver.try_step(min(2e-3 / rate, shortening / rate - solver.t)) is not None
+
+
+def test_inertia_count_equals_the_negative_eigenvalues_before_and_after_a_crossing(strip_solver):
+    solver, stab = strip_solver
+    eps1 = euler_strain(20)
+    counts = []
+    for shortening in (0.5 * eps1, 1.5 * eps1):     # below the first, between the first and second
+        _step_to(solver, shortening)
+        inertia = stab.assess(eigen=False)
+        eigen = stab.assess(eigen=True)
+        converged = eigen.eigenvalues[~np.isnan(eigen.eigenvalues)]
+        assert inertia.unstable_count == eigen.unstable_count == int(np.sum(converged < 0))
+        counts.append(inertia.unstable_count)
+    assert counts == [0, 1]
+
+
+def test_classification_tells_folds_and_localised_modes_from_global_ones(strip_solver):
+    solver, stab = strip_solver
+    # the strip's director is held, so build the vectors by hand on the mixed space
+    x = stab.A.createVecRight()
+    theta_dofs = solver.theta_map[:1]
+    x.set(0.0)
+    x.setValues(theta_dofs.astype(np.int32), [1.0])
+    x.assemble()
+    assert stab.classify(x)["instability"] == "director-fold"
+    x.set(0.0)
+    x.setValues(solver.u_map[1:2].astype(np.int32), [1.0])                # one node moves: localised
+    x.assemble()
+    assert stab.classify(x)["instability"] == "pullin"
+
+
+@pytest.mark.parametrize("name, overrides", [
+    ("freedericksz-published.yaml", {}),
+    ("bending-published.yaml", {"geometry.nx": 10, "geometry.ny": 2}),
+    ("buckling-published.yaml", {"geometry.nx": 10, "geometry.ny": 2}),
+    ("uniaxial-paper.yaml", {"geometry.nx": 4, "geometry.ny": 2}),
+    ("euler-strip.yaml", {"geometry.nx": 20, "geometry.ny": 2}),
+])
+def test_reference_state_has_no_unstable_mode(name, overrides):
+    solver = LCESolver(load_case(CASES / name, overrides), comm=MPI.COMM_SELF)
+    solver.dt.value = solver.case.duration / solver.case.loading["steps"]
+    solver.update_constitutive()
+    stab = StabilityAnalysis(solver, "eigen")
+    a = stab.assess()
+    assert a.unstable_count == 0
+    assert np.nanmin(a.eigenvalues) > 0
+    assert a.asymmetry < 1e-10          # at the reference state the branch tangent is symmetric too
+    stab.destroy()
+
+
+def test_bilayer_buckling_is_located_from_the_tangent_before_the_jump(tmp_path):
+    """The tangent loses stability in a global mode before the mid-line jumps (coarse mesh)."""
+    case = load_case(CASES / "buckling-published.yaml",
+                     {"geometry.nx": 20, "geometry.ny": 2, "loading.steps": 40, "loading.phi_max": 4800.0,
+                      "output.midline_points": 41})
+    code, status = run_case(case, tmp_path, write_fields=False)
+    assert code in (EXIT_OK, EXIT_COLLAPSED, EXIT_DIVERGED), status
+    ds = load_history(tmp_path / "history.nc")
+    assert ds.attrs["instability"] == "buckling"
+    assert int(ds.attrs["critical_mode"]) in (1, 2)
+    assert 3000.0 < float(ds.attrs["critical_load"]) < 4800.0
+    assert ds["stability_eigenvalues"].dims == ("time", "eig")
+    assert ds["unstable_count"].attrs["units"] == "1"
