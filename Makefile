@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/snakemake --cores 2
+	$(BIN)/snakemake --cores 2
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q tests

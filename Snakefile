@@ -2,15 +2,18 @@
 #   snakemake --cores 2                              quick default sweep (config/config.yaml)
 #   snakemake --cores 2 --configfile config/paper.yaml   every sweep behind the paper's figures
 #   snakemake --report results/report.html           HTML report with figures and thresholds
-from snakemake.utils import min_version, validate
+# A config file given with --configfile is the whole study: config/config.yaml
+# is read only when none is given, since Snakemake would merge the two key by
+# key and the default sweeps would run as well. --config key=value still
+# overrides single values of whichever file is used.
+from snakemake.utils import min_version
 
 min_version("9.0")
 
 
-configfile: "config/config.yaml"
+if not workflow.config_settings.configfiles:
 
-
-validate(config, "workflow/schemas/config.schema.yaml")
+    configfile: "config/config.yaml"
 
 
 report: "workflow/report/workflow.rst"

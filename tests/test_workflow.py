@@ -1,4 +1,6 @@
 """Sweep expansion and the Snakemake workflow's fail-fast checks (dry runs only)."""
+import os
+import re
 import shutil
 import subprocess
 import sys
@@ -8,6 +10,7 @@ import pytest
 import yaml
 
 from lce_core.sweeps import expand, overrides_args
+from lce_core.workflow_config import config_error, mpi_launcher
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -26,12 +29,30 @@ def _snakemake():
     return str(exe) if exe.exists() else shutil.which("snakemake")
 
 
-def _dry(tmp_path, config):
+def _snake(*args, env=None):
+    return subprocess.run([_snakemake(), "--cores", "1", "--directory", str(ROOT),
+                           "--snakefile", str(ROOT / "Snakefile"), *args],
+                          capture_output=True, text=True, cwd=ROOT, env=env)
+
+
+def _write(tmp_path, config):
     cfg = tmp_path / "config.yaml"
     cfg.write_text(yaml.safe_dump(config))
-    return subprocess.run([_snakemake(), "-n", "--cores", "1", "--configfile", str(cfg),
-                           "--directory", str(ROOT), "--snakefile", str(ROOT / "Snakefile")],
-                          capture_output=True, text=True, cwd=ROOT)
+    return str(cfg)
+
+
+def _dry(tmp_path, config):
+    return _snake("-n", "--configfile", _write(tmp_path, config))
+
+
+def _jobs(out):
+    """Job counts of a dry run's 'Job stats' table: {'simulate': 19, ..., 'total': 34}."""
+    return {m[1]: int(m[2]) for m in re.finditer(r"^(\w+)\s+(\d+)$", out, re.M)}
+
+
+def _errors(out):
+    """Lines of a refused dry run other than Snakemake's note about the profile it uses."""
+    return [line for line in out.splitlines() if line.strip() and not line.startswith("Using workflow specific profile")]
 
 
 pytestmark = pytest.mark.skipif(_snakemake() is None, reason="snakemake not installed")
@@ -49,12 +70,126 @@ def test_a_typo_in_a_case_key_stops_the_workflow_before_any_job(tmp_path):
     assert "material.thetaO" in r.stdout + r.stderr
 
 
-def test_a_typo_in_a_config_key_is_refused_by_the_schema(tmp_path):
+def test_a_typo_in_a_config_key_is_refused_in_one_line_naming_the_allowed_keys(tmp_path):
     cfg = _default()
     cfg["voltage_point"] = cfg.pop("voltage_points")
     r = _dry(tmp_path, cfg)
     assert r.returncode != 0
-    assert "voltage_point" in r.stdout + r.stderr
+    lines = _errors(r.stdout + r.stderr)
+    assert len(lines) < 5, "\n".join(lines)
+    assert "unknown key voltage_point; allowed: results, ranks, voltage_points, sweeps, figures, snapshots" in r.stdout + r.stderr
+
+
+def _schema():
+    return yaml.safe_load((ROOT / "workflow" / "schemas" / "config.schema.yaml").read_text())
+
+
+def _bad(path, value):
+    cfg = _default()
+    *head, last = path
+    node = cfg
+    for key in head:
+        node = node[key]
+    if value is None:
+        del node[last]
+    else:
+        node[last] = value
+    return cfg
+
+
+@pytest.mark.parametrize("path, value, message", [
+    (["figures", "fig5_uniaxial", "titel"], "x",
+     "config: unknown key figures.fig5_uniaxial.titel; allowed: kind, sweeps, responses, title"),
+    (["ranks"], "two", "config: ranks must be an integer (MPI ranks per simulation), got 'two'"),
+    (["ranks"], 0, "config: ranks must lie in [1, 1024] (MPI ranks per simulation), got 0"),
+    (["voltage_points"], 10**6, "config: voltage_points must lie in [2, 100000]"),
+    (["figures", "fig5_uniaxial", "kind"], "bars",
+     "config: figures.fig5_uniaxial.kind must be one of voltage_response, stress_stretch, got 'bars'"),
+    (["figures", "fig13_buckling", "responses", 1], "thetta",
+     "config: figures.fig13_buckling.responses[1] must be one of lambda1, theta,"),
+    (["sweeps", "uniaxial", "case"], "uniaxial.txt", "config: sweeps.uniaxial.case must match"),
+    (["sweeps", "uniaxial", "case"], None, "config: sweeps.uniaxial lacks the required key case"),
+    (["sweeps", "uniaxial", "grid", "loading.steps"], [], "config: sweeps.uniaxial.grid.loading.steps must have at least 1 item"),
+])
+def test_config_errors_are_one_line_naming_the_field_and_what_is_allowed(path, value, message):
+    err = config_error(_bad(path, value), _schema())
+    assert err is not None and "\n" not in err
+    assert err.startswith(message), err
+
+
+def test_the_default_and_paper_configs_are_valid():
+    assert config_error(_default(), _schema()) is None
+    assert config_error(yaml.safe_load((ROOT / "config" / "paper.yaml").read_text()), _schema()) is None
+
+
+def _runs(config):
+    return sum(len(expand(sw)) for sw in config["sweeps"].values())
+
+
+def test_the_default_config_alone_plans_the_default_sweep():
+    r = _snake("-n", "-F")
+    assert r.returncode == 0, r.stderr[-2000:]
+    cfg = _default()
+    jobs = _jobs(r.stdout)
+    assert jobs["simulate"] == _runs(cfg) == 19
+    assert jobs["aggregate"] == len(cfg["sweeps"])
+
+
+def test_a_config_file_on_the_command_line_is_the_whole_study():
+    paper = yaml.safe_load((ROOT / "config" / "paper.yaml").read_text())
+    r = _snake("-n", "-F", "--configfile", "config/paper.yaml")
+    assert r.returncode == 0, r.stderr[-2000:]
+    jobs = _jobs(r.stdout)
+    assert jobs["simulate"] == _runs(paper) == 55
+    assert jobs["aggregate"] == len(paper["sweeps"])
+    assert jobs["snapshot"] == len(paper["snapshots"])
+    assert jobs["figure"] == len(paper["figures"])
+    for sweep in _default()["sweeps"]:
+        assert f"/runs/{sweep}/" not in r.stdout, sweep
+
+
+def _one_sweep(tmp_path, sweep):
+    return {"results": str(tmp_path / "results"), "ranks": 1, "voltage_points": 11,
+            "sweeps": {"mine": sweep}, "figures": {}}
+
+
+def test_a_user_config_with_one_sweep_plans_exactly_that_sweep(tmp_path):
+    cfg = _one_sweep(tmp_path, {"case": "config/cases/freedericksz-published.yaml",
+                                "grid": {"material.r": [1.5, 2.0]}})
+    r = _dry(tmp_path, cfg)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert _jobs(r.stdout) == {"simulate": 2, "aggregate": 1, "thresholds": 1, "all": 1, "total": 5}
+
+
+def test_the_mpi_launcher_is_the_one_next_to_the_interpreter(tmp_path):
+    bindir = tmp_path / "env" / "bin"
+    bindir.mkdir(parents=True)
+    python = bindir / "python"
+    python.touch()
+    assert mpi_launcher(str(python), path="") is None
+    (bindir / "mpiexec").touch(mode=0o755)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "mpiexec").touch(mode=0o755)
+    assert mpi_launcher(str(python), path=str(elsewhere)) == str(bindir / "mpiexec")
+    (bindir / "mpiexec").unlink()
+    assert mpi_launcher(str(python), path=str(elsewhere)) == str(elsewhere / "mpiexec")
+
+
+@pytest.mark.slow
+def test_a_simulation_job_runs_without_the_environment_on_path(tmp_path):
+    """`.venv/bin/snakemake` without an activated venv: the job finds lce and MPI by itself."""
+    cfg = _one_sweep(tmp_path, {"case": "config/cases/freedericksz-published.yaml",
+                                "set": {"geometry.nx": 2, "geometry.ny": 1, "loading.steps": 2,
+                                        "loading.phi_max": 500.0, "output.fields": False}})
+    target = tmp_path / "results" / "runs" / "mine" / "base" / "history.nc"
+    env = dict(os.environ, PATH="/usr/bin:/bin")   # no .venv/bin: no lce, no mpirun
+    r = _snake(str(target), "--configfile", _write(tmp_path, cfg), env=env)   # --configfile takes 1+ values
+    assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
+    import xarray
+    with xarray.open_dataset(target) as h:
+        assert h.attrs["status"] == "completed"
+        assert h.sizes["time"] == 3
 
 
 def test_paper_config_lists_every_figure():

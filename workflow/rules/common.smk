@@ -1,11 +1,31 @@
-# Run table, config checks and helpers shared by all rules.
+# Config checks, run table, the programs jobs run, and helpers shared by all rules.
 import shlex
 import sys
 from pathlib import Path
 
+import yaml
+
 sys.path.insert(0, str(Path(workflow.basedir)))
 from lce_core.parameters import ParameterError, load_case  # noqa: E402
 from lce_core.sweeps import overrides_args, run_table  # noqa: E402
+from lce_core.workflow_config import config_error, mpi_launcher  # noqa: E402
+
+# The schema check of snakemake.utils.validate prints the whole validation
+# report; this one stops with one line naming the field and what is allowed.
+_problem = config_error(config, yaml.safe_load(Path(workflow.basedir, "workflow/schemas/config.schema.yaml").read_text()))
+if _problem:
+    raise WorkflowError(_problem)
+
+# Jobs run the interpreter Snakemake runs in and the MPI launcher installed with
+# it, so `.venv/bin/snakemake` works without an activated venv. `python -m`
+# from the working directory runs the lce_core next to this Snakefile, the one
+# the checks below import.
+LCE = f"{shlex.quote(sys.executable)} -m lce_core.cli"
+MPI = mpi_launcher(sys.executable)
+if MPI is None and "mpi" not in workflow.resource_settings.overwrite_resources.get("simulate", {}):
+    raise WorkflowError(f"no MPI launcher: no mpiexec next to {sys.executable} or on PATH; install the "
+                        "project into this environment (make setup) or name one with "
+                        "--set-resources simulate:mpi=...")
 
 RES = config["results"]
 SWEEPS = config["sweeps"]

@@ -15,12 +15,12 @@ rule simulate:
         outdir=lambda w, output: str(Path(output.history).parent),
     threads: config["ranks"]
     resources:
-        mpi="mpirun",
+        mpi=shlex.quote(MPI or "mpiexec"),  # profiles/slurm sets srun
         tasks=config["ranks"],
         mem_mb=2000,
         runtime=120,
     message:
         "simulate {wildcards.sweep}/{wildcards.run} on {resources.tasks} rank(s)"
     shell:
-        "OMP_NUM_THREADS=1 {resources.mpi} -n {resources.tasks} lce run {params.case} "
+        "OMP_NUM_THREADS=1 {resources.mpi} -n {resources.tasks} {LCE} run {params.case} "
         "--out {params.outdir} {params.sets} --record-only > {log} 2>&1"

@@ -5,8 +5,8 @@ additionalProperties: false
 required: [results, ranks, voltage_points, sweeps, figures]
 properties:
   results: {type: string, description: output root directory}
-  ranks: {type: integer, minimum: 1, description: MPI ranks per simulation}
-  voltage_points: {type: integer, minimum: 2, description: points of the common load axis}
+  ranks: {type: integer, minimum: 1, maximum: 1024, description: MPI ranks per simulation}
+  voltage_points: {type: integer, minimum: 2, maximum: 100000, description: points of the common load axis}
   sweeps:
     type: object
     minProperties: 1
