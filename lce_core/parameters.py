@@ -25,13 +25,13 @@ class ParameterError(ValueError):
 
 # name: (unit, description, kind, lower bound (inclusive) or None)
 MATERIAL_FIELDS = {
-    "mu0": ("Pa", "equilibrium shear modulus μ0^EQ (eq 57)", float, 0.0),
+    "mu0": ("Pa", "equilibrium shear modulus μ0^EQ (eq 57)", float, 1e-300),
     "mu_a": ("Pa", "semi-soft coefficient μ_a^EQ (eq 57)", float, 0.0),
     "bulk_ratio": ("1", "K / μ0 for the penalty constraint (E.4)", float, 1.0),
     "k1": ("Pa", "anisotropic stiffness k1 (eq 60)", float, 0.0),
     "k2": ("1", "anisotropic exponent k2 (eq 60)", float, 0.0),
     "r": ("1", "nematic step-length anisotropy r (eq 62)", float, 1e-6),
-    "theta0": ("deg", "initial director angle from the x axis", float, None),
+    "theta0": ("deg", "initial director angle from the x axis", float, -180.0),
     "frank": ("N", "Frank constant K_F (eq 67)", float, 0.0),
     "a0": ("1", "semi-soft amplitude a0 (eq 64)", float, 0.0),
     "ap": ("1", "permanent semi-soft part a_p (eq 64)", float, 0.0),
@@ -139,6 +139,69 @@ def _preset(preset: str, case: str) -> dict:
             "output": dict(_OUTPUT)}
 
 
+_MODULUS = (1e10, "elastomers are kPa to MPa, 10 GPa is a glass")
+_RESIDUAL = (0.1, "residuals are O(1) in the scaled units: above 0.1 an unconverged step would pass")
+_STEPS = (100_000, "no run has more steps (loading.steps <= 100000)")
+# Upper bound (inclusive) of every numeric field by `section.name`, with the
+# reason; the lower bound is the last entry of the tables above. The bounds are
+# generous: they refuse absurd values (a slip of units or digits), not bold studies.
+UPPER_BOUNDS = {
+    "material.mu0": _MODULUS,
+    "material.mu_a": _MODULUS,
+    "material.bulk_ratio": (1e8, "K = 1000 μ0 is already nearly incompressible; a larger penalty "
+                                 "only worsens the conditioning of the tangent"),
+    "material.k1": _MODULUS,
+    "material.k2": (10.0, "ψ_anis grows as exp(k2 (I4 - 1)²): at k2 = 10 it overflows once I4 > 9; "
+                           "the paper uses 0.1"),
+    "material.r": (100.0, "step-length anisotropies of nematic elastomers are O(1-10)"),
+    "material.theta0": (180.0, "n and -n are the same director"),
+    "material.frank": (1e-4, "Frank constants of nematics are about 1e-11 N"),
+    "material.a0": (1.0, "a fraction (0.075-0.08 in the paper)"),
+    "material.ap": (1.0, "a fraction, like a0"),
+    "material.m": (100.0, "ā decays once tr C̄ - 3 reaches about 1/m; the paper uses 0.3"),
+    "material.eps_perp": (1e4, "relative permittivities of elastomers and liquid crystals are 2-100"),
+    "material.eps_par": (1e4, "relative permittivities of elastomers and liquid crystals are 2-100"),
+    "material.eta0": (1e12, "η0/μ0 is a damping time; 1e12 Pa s makes it weeks"),
+    "material.density": (1e5, "denser than any solid (osmium: 22 600 kg/m^3)"),
+    "material.rotational_viscosity": (1e9, "nematics have γ1 of about 0.1 Pa s; the buckling cases use 1000"),
+    "material.branches.mu": _MODULUS,
+    "material.branches.tau": (1e12, "1e12 s is 30 000 years: such a branch is elastic"),
+    "geometry.Lx": (10.0, "laboratory samples are mm to cm"),
+    "geometry.aspect_ratio": (1000.0, "nx <= 1000 cells could not resolve a thinner layer"),
+    "geometry.nx": (1000, "1000 cells a side is about 1e7 unknowns, hours a step with the direct solver"),
+    "geometry.ny": (1000, "1000 cells a side is about 1e7 unknowns, hours a step with the direct solver"),
+    "geometry.electrode_height": (1.0, "a fraction of Ly inside the sample"),
+    "loading.rate": (1e6, "faster ramps last microseconds, far below every relaxation time"),
+    "loading.phi_max": (1e6, "a megavolt is beyond laboratory supplies"),
+    "loading.strain_rate": (1e3, "faster is impact loading, outside the quasi-static plane-stress model"),
+    "loading.stretch_max": (20.0, "elastomers break well below λ = 20"),
+    "loading.steps": (100_000, "at about a second a step, 1e5 steps is a day of wall time"),
+    "numerics.u_degree": (4, "with p, θ, φ of degree 1, higher degrees buy little accuracy and cost compile time"),
+    "numerics.quadrature_degree": (12, "degree 4 suits degree-2 displacements; 12 has 49 points a "
+                                       "quadrilateral (4: 9), each holding the Maxwell branch state"),
+    "numerics.newmark_gamma": (1.0, "γ = 1/2 is second order, larger adds numerical damping"),
+    "numerics.newmark_beta": (0.5, "unconditionally stable for γ/2 <= β <= 1/2 with γ >= 1/2"),
+    "numerics.newton_rtol": _RESIDUAL,
+    "numerics.newton_atol": _RESIDUAL,
+    "numerics.newton_stall_tol": _RESIDUAL,
+    "numerics.newton_max_it": (100, "Newton converges in a few iterations here; more only delays the step cut"),
+    "numerics.max_cuts": (50, "double precision has 52 bits: a step of nominal/2^50 barely moves the time"),
+    "numerics.grow_after": _STEPS,
+    "numerics.collapse_jacobian": (2.0, "J stays near 1 (nearly incompressible): above 1 a run stops at its first step"),
+    "output.field_every": _STEPS,
+    "output.midline_points": (10_000, "more than the nodes along x of the finest mesh (nx <= 1000, degree <= 4)"),
+}
+
+
+def _allowed(lower, upper) -> str:
+    if upper == math.inf:
+        return f"be >= {lower:g}"
+    if lower is None:
+        return f"be <= {upper:g}"
+    # The tables write "positive" as a lower bound of 1e-300.
+    return f"lie in {'(0' if 0.0 < lower <= 1e-300 else f'[{lower:g}'}, {upper:g}]"
+
+
 def _check_value(section: str, name: str, value, spec):
     unit, desc, kind, bound = spec
     where = f"{section}.{name}"
@@ -162,8 +225,12 @@ def _check_value(section: str, name: str, value, spec):
         value = float(value)
         if not math.isfinite(value):
             raise ParameterError(f"{where} must be finite, got {value!r}")
-    if bound is not None and value < bound:
-        raise ParameterError(f"{where} must be >= {bound} [{unit}] ({desc}), got {value!r}")
+    # material.branches[i].mu -> material.branches.mu
+    upper, why = UPPER_BOUNDS.get(f"{section.partition('[')[0]}.{name}", (math.inf, ""))
+    if (bound is not None and value < bound) or value > upper:
+        units = f" {unit}" if unit not in ("", "1") else ""
+        reason = f"; {why}" if why else ""
+        raise ParameterError(f"{where} must {_allowed(bound, upper)}{units} ({desc}{reason}), got {value!r}")
     return value
 
 

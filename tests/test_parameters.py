@@ -1,9 +1,12 @@
 """Case files: presets resolve, bad input is refused with a message naming the field."""
+import math
 from pathlib import Path
 
 import pytest
+import yaml
 
-from lce_core.parameters import ParameterError, build_case, load_case
+from lce_core.parameters import BRANCH_FIELDS, SECTIONS, UPPER_BOUNDS, ParameterError, build_case, load_case
+from lce_core.sweeps import expand
 
 CASES = Path(__file__).resolve().parent.parent / "config" / "cases"
 
@@ -48,3 +51,69 @@ def test_bad_input_names_the_field_and_allowed_values(data, needle):
 def test_missing_case_file_is_a_parameter_error(tmp_path):
     with pytest.raises(ParameterError, match="does not exist"):
         load_case(tmp_path / "nope.yaml")
+
+
+ROOT = CASES.parent.parent
+
+
+def test_quadrature_degree_400_is_refused_naming_the_range_and_the_reason():
+    with pytest.raises(ParameterError) as err:
+        build_case({"case": "freedericksz", "numerics": {"quadrature_degree": 400}})
+    msg = str(err.value)
+    assert "numerics.quadrature_degree must lie in [1, 12]" in msg and "got 400" in msg
+    assert "49 points" in msg       # the reason
+
+
+def _numeric_fields():
+    """(section, name, case mapping setting the field to a value) for every numeric field."""
+    for sec, fields in SECTIONS.items():
+        for name, (_, _, kind, _) in fields.items():
+            if kind in (int, float):
+                yield f"{sec}.{name}", kind, fields[name][3], (lambda v, s=sec, n=name: {s: {n: v}})
+    for name, (_, _, kind, _) in BRANCH_FIELDS.items():
+        other = {"mu": 1e6, "tau": 1.0}
+        yield (f"material.branches.{name}", kind, BRANCH_FIELDS[name][3],
+               lambda v, n=name, o=other: {"material": {"branches": [dict(o, **{n: v})]}})
+
+
+# Bounds that build_case narrows to an open interval: the value at the bound is refused too.
+OPEN = {"geometry.electrode_height"}
+
+
+@pytest.mark.parametrize("key, kind, lower, case", [pytest.param(*f, id=f[0]) for f in _numeric_fields()])
+def test_every_numeric_field_has_a_range_that_is_enforced_at_its_bounds(key, kind, lower, case):
+    assert key in UPPER_BOUNDS, f"{key} has no upper bound"
+    upper, why = UPPER_BOUNDS[key]
+    assert lower is not None, f"{key} has no lower bound"
+    field = key.replace("branches.", "branches[0].")
+    for bound, outward in ((lower, -math.inf), (upper, math.inf)):
+        outside = bound + (1 if outward > 0 else -1) if kind is int else math.nextafter(bound, outward)
+        with pytest.raises(ParameterError) as err:
+            build_case({"case": "freedericksz", **case(outside)})
+        assert field in str(err.value) and why in str(err.value), str(err.value)
+        if key in OPEN:
+            inside = math.nextafter(bound, -outward)
+            with pytest.raises(ParameterError):
+                build_case({"case": "freedericksz", **case(bound)})
+        else:
+            inside = bound
+        build_case({"case": "freedericksz", **case(inside)})
+
+
+def _configured_runs():
+    for cfg in ("config.yaml", "paper.yaml"):
+        config = yaml.safe_load((ROOT / "config" / cfg).read_text())
+        for sweep in config["sweeps"].values():
+            for run in expand(sweep):
+                yield ROOT / sweep["case"], run["overrides"]
+
+
+def test_every_case_file_and_every_configured_run_is_inside_the_bounds():
+    files = sorted(CASES.glob("*.yaml"))
+    assert len(files) >= 6
+    for path in files:
+        load_case(path)
+    runs = list(_configured_runs())
+    assert len(runs) == 19 + 55
+    for path, overrides in runs:
+        load_case(path, overrides)
