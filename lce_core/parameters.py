@@ -198,6 +198,7 @@ UPPER_BOUNDS = {
     "loading.phi_max": (1e6, "a megavolt is beyond laboratory supplies"),
     "loading.strain_rate": (1e3, "faster is impact loading, outside the quasi-static plane-stress model"),
     "loading.stretch_max": (20.0, "elastomers break well below λ = 20"),
+    "loading.shortening": (0.5, "past half its length a clamped strip has long folded onto itself"),
     "loading.steps": (100_000, "at about a second a step, 1e5 steps is a day of wall time"),
     "numerics.u_degree": (4, "with p, θ, φ of degree 1, higher degrees buy little accuracy and cost compile time"),
     "numerics.quadrature_degree": (12, "degree 4 suits degree-2 displacements; 12 has 49 points a "
@@ -211,6 +212,9 @@ UPPER_BOUNDS = {
     "numerics.max_cuts": (50, "double precision has 52 bits: a step of nominal/2^50 barely moves the time"),
     "numerics.grow_after": _STEPS,
     "numerics.collapse_jacobian": (2.0, "J stays near 1 (nearly incompressible): above 1 a run stops at its first step"),
+    "numerics.stability_eigenvalues": (50, "the lowest few decide stability; each costs solves"),
+    "numerics.critical_rtol": (0.1, "a coarser critical load is no better than the load steps"),
+    "numerics.branch_switch_amplitude": (0.5, "the mode is added as a small perturbation of the state"),
     "output.field_every": _STEPS,
     "output.midline_points": (10_000, "more than the nodes along x of the finest mesh (nx <= 1000, degree <= 4)"),
 }

@@ -92,19 +92,23 @@ def test_inertia_count_equals_the_negative_eigenvalues_before_and_after_a_crossi
     assert counts == [0, 1]
 
 
-def test_classification_tells_folds_and_localised_modes_from_global_ones(strip_solver):
-    solver, stab = strip_solver
-    # the strip's director is held, so build the vectors by hand on the mixed space
+def test_classification_tells_folds_and_localised_modes_from_global_ones():
+    solver = LCESolver(load_case(CASES / "freedericksz-published.yaml"), comm=MPI.COMM_SELF)
+    stab = StabilityAnalysis(solver, "inertia")
     x = stab.A.createVecRight()
-    theta_dofs = solver.theta_map[:1]
-    x.set(0.0)
-    x.setValues(theta_dofs.astype(np.int32), [1.0])
-    x.assemble()
-    assert stab.classify(x)["instability"] == "director-fold"
-    x.set(0.0)
-    x.setValues(solver.u_map[1:2].astype(np.int32), [1.0])                # one node moves: localised
-    x.assemble()
-    assert stab.classify(x)["instability"] == "pullin"
+
+    def kind(dofs, values):
+        x.set(0.0)
+        x.setValues(np.asarray(dofs, dtype=np.int32), values)
+        x.assemble()
+        return stab.classify(x)["instability"]
+
+    assert kind(solver.theta_map[:1], [1.0]) == "director-fold"      # θ at one node
+    assert kind(solver.u_map[:2], [1.0, 1.0]) == "pullin"            # one node moves
+    X = solver.Vu.tabulate_dof_coordinates()[:, 0]
+    ux = np.sin(np.pi * X / X.max())                                  # every node moves
+    assert kind(solver.u_map.reshape(-1, 2)[:, 1], ux) == "buckling"
+    stab.destroy()
 
 
 @pytest.mark.parametrize("name, overrides", [
