@@ -90,7 +90,7 @@ def main(argv=None):
     r.add_argument("case")
     r.add_argument("--out", required=True, help="output directory")
     r.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a case value")
-    r.add_argument("--no-fields", action="store_true", help="skip the VTX field output")
+    r.add_argument("--no-fields", action="store_true", help="skip the ParaView field output (output.fields: false)")
     r.add_argument("--record-only", action="store_true",
                    help="exit 0 whenever a history was written (sweeps: divergence is data)")
     r.set_defaults(func=cmd_run)

@@ -77,7 +77,8 @@ NUMERICS_FIELDS = {
     "jit_opt": ("", "gcc optimisation for JIT kernels", str, ("-O0", "-O1", "-O2", "-O3")),
 }
 OUTPUT_FIELDS = {
-    "fields": ("", "write VTX fields for ParaView", bool, None),
+    "fields": ("", "write fields for ParaView (format: field_format)", bool, None),
+    "field_format": ("", "vtk: fields.pvd, any ParaView; vtx: fields.bp, ParaView with ADIOS2", str, ("vtk", "vtx", "both")),
     "field_every": ("1", "write fields every N steps", int, 1),
     "midline_points": ("1", "sample points of the mid-line deflection", int, 2),
 }
@@ -88,7 +89,7 @@ _NUMERICS = {"u_degree": 2, "quadrature_degree": 4, "inertia": True, "newmark_ga
              "newmark_beta": 0.25, "newton_rtol": 1e-9, "newton_atol": 1e-11, "newton_stall_tol": 1e-5,
              "newton_max_it": 12, "max_cuts": 8, "grow_after": 3,
              "collapse_jacobian": 0.1, "jit_opt": "-O1"}
-_OUTPUT = {"fields": True, "field_every": 10, "midline_points": 101}
+_OUTPUT = {"fields": True, "field_format": "vtk", "field_every": 10, "midline_points": 101}
 
 _MU0 = 0.7e6
 _TABLE1 = {"mu0": _MU0, "bulk_ratio": 1000.0, "k1": 0.44e6, "k2": 0.1, "r": 1.5,

@@ -15,6 +15,7 @@ import numpy as np
 
 from mpi4py import MPI
 
+from .fields import FieldWriter
 from .output import history_dataset, write_history
 from .solver import LCESolver
 
@@ -38,64 +39,6 @@ class Logger:
     def close(self):
         if self.file:
             self.file.close()
-
-
-class FieldWriter:
-    """VTX (ADIOS2) fields for ParaView: u, θ, director n, φ on degree-1 Lagrange."""
-
-    def __init__(self, solver: LCESolver, path: Path):
-        import basix.ufl
-        from dolfinx import fem, io
-        msh = solver.msh
-        V1 = fem.functionspace(msh, basix.ufl.element("Lagrange", msh.basix_cell(), 1, shape=(2,)))
-        self.solver = solver
-        self.u = fem.Function(V1, name="displacement")
-        self.n = fem.Function(V1, name="director")
-        self.theta = fem.Function(solver.V1, name="theta")
-        self.phi = fem.Function(solver.V1, name="phi")
-        self.writer = io.VTXWriter(msh.comm, str(path), [self.u, self.n, self.theta, self.phi], engine="BP4")
-        self.snapshots = [] if msh.comm.size == 1 else None   # matplotlib panels (serial runs)
-
-    def write(self, t):
-        s = self.solver
-        sc = s.scales
-        self.u.interpolate(s.displacement())
-        self.u.x.array[:] *= sc.length
-        th = s.w.x.array[s.theta_map]
-        self.theta.x.array[:] = np.degrees(th)
-        self.n.x.array[0::2] = np.cos(th)
-        self.n.x.array[1::2] = np.sin(th)
-        self.phi.x.array[:] = s.w.x.array[s.phi_map] * sc.potential
-        self.writer.write(t)
-        if self.snapshots is not None:
-            lv = s.setup.load_value(t)
-            self.snapshots.append((t, lv * sc.potential if s.setup.electric else lv,
-                                   self.u.x.array.reshape(-1, 2).copy(), np.degrees(th).copy()))
-
-    def write_snapshots(self, path):
-        """Deformed vertex positions and θ at the written steps, for figure panels."""
-        if not self.snapshots:
-            return
-        import xarray as xr
-        V = self.theta.function_space
-        X = V.tabulate_dof_coordinates()[:, :2] * self.solver.scales.length
-        cells = V.dofmap.list.copy()
-        if cells.shape[1] == 4:
-            cells = cells[:, [0, 1, 3, 2]]          # dolfinx quad order → polygon order
-        t, load, u, th = zip(*self.snapshots)
-        u = np.array(u)
-        ds = xr.Dataset(
-            {"x": (("snapshot", "vertex"), X[None, :, 0] + u[:, :, 0], {"units": "m", "long_name": "deformed x"}),
-             "y": (("snapshot", "vertex"), X[None, :, 1] + u[:, :, 1], {"units": "m", "long_name": "deformed y"}),
-             "theta": (("snapshot", "vertex"), np.array(th), {"units": "deg", "long_name": "director angle"}),
-             "cells": (("cell", "corner"), cells, {"long_name": "vertex indices of each cell"}),
-             "time": (("snapshot",), np.array(t), {"units": "s", "long_name": "time"}),
-             "load": (("snapshot",), np.array(load),
-                      {"units": "V" if self.solver.setup.electric else "1", "long_name": "applied load"})})
-        ds.to_netcdf(path, engine="h5netcdf")
-
-    def close(self):
-        self.writer.close()
 
 
 def _load_label(solver, value):
@@ -127,7 +70,7 @@ def run_case(case, out_dir: str | Path, comm=MPI.COMM_WORLD, write_fields=None, 
         f"{len(solver.c.branches)} Maxwell branches")
     fields = None
     if (case.output["fields"] if write_fields is None else write_fields):
-        fields = FieldWriter(solver, out / "fields.bp")
+        fields = FieldWriter(solver, out, case.output["field_format"])
         fields.write(0.0)
     num = case.numerics
     T = case.duration
