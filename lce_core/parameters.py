@@ -88,7 +88,8 @@ NUMERICS_FIELDS = {
     "branch_switch_amplitude": ("1", "size of that perturbation, max |u| / Ly", float, 0.0),
 }
 OUTPUT_FIELDS = {
-    "fields": ("", "write VTX fields for ParaView", bool, None),
+    "fields": ("", "write fields for ParaView (format: field_format)", bool, None),
+    "field_format": ("", "vtk: fields.pvd, any ParaView; vtx: fields.bp, ParaView with ADIOS2", str, ("vtk", "vtx", "both")),
     "field_every": ("1", "write fields every N steps", int, 1),
     "midline_points": ("1", "sample points of the mid-line deflection", int, 2),
 }
@@ -100,7 +101,7 @@ _NUMERICS = {"u_degree": 2, "quadrature_degree": 4, "inertia": True, "newmark_ga
              "newton_max_it": 12, "max_cuts": 8, "grow_after": 3,
              "collapse_jacobian": 0.1, "jit_opt": "-O1", "stability": "inertia",
              "stability_eigenvalues": 4, "critical_rtol": 2e-3, "branch_switching": False, "branch_switch_amplitude": 1e-3}
-_OUTPUT = {"fields": True, "field_every": 10, "midline_points": 101}
+_OUTPUT = {"fields": True, "field_format": "vtk", "field_every": 10, "midline_points": 101}
 
 _MU0 = 0.7e6
 _TABLE1 = {"mu0": _MU0, "bulk_ratio": 1000.0, "k1": 0.44e6, "k2": 0.1, "r": 1.5,

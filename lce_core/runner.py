@@ -15,9 +15,10 @@ import numpy as np
 
 from mpi4py import MPI
 
+from .fields import FieldWriter
 from .output import history_dataset, write_history
 from .solver import LCESolver
-from .stability import StabilityMonitor
+from .stability import StabilityMonitor, fill_mode_functions, mode_functions
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_COLLAPSED = 0, 1, 2, 3, 4
 
@@ -41,83 +42,6 @@ class Logger:
             self.file.close()
 
 
-class FieldWriter:
-    """VTX (ADIOS2) fields for ParaView: u, θ, director n, φ on degree-1 Lagrange."""
-
-    def __init__(self, solver: LCESolver, path: Path):
-        import basix.ufl
-        from dolfinx import fem, io
-        msh = solver.msh
-        V1 = fem.functionspace(msh, basix.ufl.element("Lagrange", msh.basix_cell(), 1, shape=(2,)))
-        self.solver = solver
-        self.u = fem.Function(V1, name="displacement")
-        self.n = fem.Function(V1, name="director")
-        self.theta = fem.Function(solver.V1, name="theta")
-        self.phi = fem.Function(solver.V1, name="phi")
-        self.writer = io.VTXWriter(msh.comm, str(path), [self.u, self.n, self.theta, self.phi], engine="BP4")
-        self.snapshots = [] if msh.comm.size == 1 else None   # matplotlib panels (serial runs)
-
-    def write(self, t):
-        s = self.solver
-        sc = s.scales
-        self.u.interpolate(s.displacement())
-        self.u.x.array[:] *= sc.length
-        th = s.w.x.array[s.theta_map]
-        self.theta.x.array[:] = np.degrees(th)
-        self.n.x.array[0::2] = np.cos(th)
-        self.n.x.array[1::2] = np.sin(th)
-        self.phi.x.array[:] = s.w.x.array[s.phi_map] * sc.potential
-        self.writer.write(t)
-        if self.snapshots is not None:
-            lv = s.setup.load_value(t)
-            self.snapshots.append((t, lv * sc.potential if s.setup.electric else lv,
-                                   self.u.x.array.reshape(-1, 2).copy(), np.degrees(th).copy()))
-
-    def write_snapshots(self, path):
-        """Deformed vertex positions and θ at the written steps, for figure panels."""
-        if not self.snapshots:
-            return
-        import xarray as xr
-        V = self.theta.function_space
-        X = V.tabulate_dof_coordinates()[:, :2] * self.solver.scales.length
-        cells = V.dofmap.list.copy()
-        if cells.shape[1] == 4:
-            cells = cells[:, [0, 1, 3, 2]]          # dolfinx quad order → polygon order
-        t, load, u, th = zip(*self.snapshots)
-        u = np.array(u)
-        ds = xr.Dataset(
-            {"x": (("snapshot", "vertex"), X[None, :, 0] + u[:, :, 0], {"units": "m", "long_name": "deformed x"}),
-             "y": (("snapshot", "vertex"), X[None, :, 1] + u[:, :, 1], {"units": "m", "long_name": "deformed y"}),
-             "theta": (("snapshot", "vertex"), np.array(th), {"units": "deg", "long_name": "director angle"}),
-             "cells": (("cell", "corner"), cells, {"long_name": "vertex indices of each cell"}),
-             "time": (("snapshot",), np.array(t), {"units": "s", "long_name": "time"}),
-             "load": (("snapshot",), np.array(load),
-                      {"units": "V" if self.solver.setup.electric else "1", "long_name": "applied load"})})
-        ds.to_netcdf(path, engine="h5netcdf")
-
-    def close(self):
-        self.writer.close()
-
-
-def write_mode_field(solver, vec, path: Path):
-    """The critical eigenvector (displacement part [m, arbitrary scale], θ part [rad]) as VTX."""
-    import basix.ufl
-    from dolfinx import fem, io
-    msh = solver.msh
-    nown = solver.W.dofmap.index_map.size_local * solver.W.dofmap.index_map_bs
-    w = fem.Function(solver.W)
-    w.x.array[:nown] = vec.getArray(readonly=True)
-    w.x.scatter_forward()
-    V1 = fem.functionspace(msh, basix.ufl.element("Lagrange", msh.basix_cell(), 1, shape=(2,)))
-    u = fem.Function(V1, name="critical_mode_u")
-    u.interpolate(solver.displacement(w))
-    u.x.array[:] *= solver.scales.length
-    th = fem.Function(solver.V1, name="critical_mode_theta")
-    th.x.array[:] = w.x.array[solver.theta_map]
-    with io.VTXWriter(msh.comm, str(path), [u, th], engine="BP4") as vtx:
-        vtx.write(0.0)
-
-
 def _load_label(solver, value):
     if solver.setup.electric:
         return f"φ = {value * solver.scales.potential:.1f} V"
@@ -125,7 +49,7 @@ def _load_label(solver, value):
 
 
 def run_case(case, out_dir: str | Path, comm=MPI.COMM_WORLD, write_fields=None, flush_every=20) -> tuple[int, str]:
-    """Run `case`, writing DIR/history.nc, DIR/run.log and DIR/fields.bp; returns (exit code, status)."""
+    """Run `case`, writing DIR/history.nc, DIR/run.log and the fields; returns (exit code, status)."""
     out = Path(out_dir)
     if comm.rank == 0:
         out.mkdir(parents=True, exist_ok=True)
@@ -145,11 +69,13 @@ def run_case(case, out_dir: str | Path, comm=MPI.COMM_WORLD, write_fields=None, 
     log(f"setup {solver.setup_time:.1f} s (forms compiled/loaded in {solver.compile_time:.1f} s), "
         f"{solver.W.dofmap.index_map.size_global * solver.W.dofmap.index_map_bs} dofs, "
         f"{len(solver.c.branches)} Maxwell branches")
+    num = case.numerics
     fields = None
     if (case.output["fields"] if write_fields is None else write_fields):
-        fields = FieldWriter(solver, out / "fields.bp")
+        # the critical eigenvector is written with the fields once it is known (zero before)
+        mode = {} if num["stability"] == "off" else mode_functions(solver)
+        fields = FieldWriter(solver, out, case.output["field_format"], extra=mode)
         fields.write(0.0)
-    num = case.numerics
     T = case.duration
     dt_nom = T / case.loading["steps"]
     dt_min = dt_nom / 2.0 ** num["max_cuts"]     # the step never shrinks below this
@@ -194,7 +120,7 @@ def run_case(case, out_dir: str | Path, comm=MPI.COMM_WORLD, write_fields=None, 
                 had_critical = stability.critical is not None
                 stability.after_step()
                 if fields and stability.critical is not None and not had_critical:
-                    write_mode_field(solver, stability.critical.vector, out / "critical_mode.bp")
+                    fill_mode_functions(solver, stability.critical.vector, mode)
             records.append(_record(solver, its, cuts, dt_try, wall0, stability))
             _check_collapse(solver, num["collapse_jacobian"])
             if cuts:

@@ -471,3 +471,22 @@ class StabilityMonitor:
 
     def destroy(self):
         self.analysis.destroy()
+
+
+def mode_functions(solver) -> dict:
+    """Functions holding the critical eigenvector for field output (zero until it is known)."""
+    return {"critical_mode_u": fem.Function(solver.Vu, name="critical_mode_u"),
+            "critical_mode_theta": fem.Function(solver.V1, name="critical_mode_theta")}
+
+
+def fill_mode_functions(solver, vec, functions: dict):
+    """Split an eigenvector into its u and θ parts, scaled to max |u| = 1 (a shape, no unit)."""
+    nown = solver.W.dofmap.index_map.size_local * solver.W.dofmap.index_map_bs
+    w = fem.Function(solver.W)
+    w.x.array[:nown] = vec.getArray(readonly=True)
+    w.x.scatter_forward()
+    u = w.x.array[solver.u_map]
+    scale = solver.comm.allreduce(float(np.max(np.abs(u))) if u.size else 0.0, op=MPI.MAX)
+    scale = 1.0 / scale if scale > 0 else 1.0
+    functions["critical_mode_u"].x.array[:] = scale * u
+    functions["critical_mode_theta"].x.array[:] = scale * w.x.array[solver.theta_map]
