@@ -3,7 +3,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test setup benchmark reference clean
+.PHONY: run test setup benchmark regress reference clean
 
 setup: $(STAMP)
 
@@ -24,8 +24,20 @@ test: $(STAMP)
 benchmark: $(STAMP)
 	$(BIN)/python benchmarks/bench_cases.py
 
+# compare results/thresholds.csv with tests/reference (config regression); runs the sweep if needed
+regress: $(STAMP)
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/snakemake --cores 2 regress
+
+# Regenerate the references on purpose: make reference MSG="why". The default
+# sweep's table and the quick coarse table are rewritten and the changelog
+# beside them gains a line: date, code version (recipes are expanded before
+# they run, so git describe sees the tree that computed the tables) and MSG.
 reference: $(STAMP)
-	$(BIN)/python -m lce_core.regression --write
+	@test -n "$$MSG" || { echo 'make reference needs a reason: make reference MSG="why"' >&2; exit 2; }
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/snakemake --cores 2
+	cp results/thresholds.csv tests/reference/thresholds.csv
+	$(BIN)/python tests/regression_support.py --write
+	printf -- '- %s, %s: %s\n' "$$(date +%F)" "$(shell git describe --always --dirty)" "$$MSG" >> tests/reference/CHANGELOG.md
 
 clean:
 	rm -rf results .snakemake

@@ -2,6 +2,7 @@
 #   snakemake --cores 2                              quick default sweep (config/config.yaml)
 #   snakemake --cores 2 --configfile config/paper.yaml   every sweep behind the paper's figures
 #   snakemake --report results/report.html           HTML report with figures and thresholds
+#   snakemake --cores 2 regress                      compare the thresholds with tests/reference
 from snakemake.utils import min_version, validate
 
 min_version("9.0")
@@ -20,6 +21,7 @@ include: "workflow/rules/common.smk"
 include: "workflow/rules/simulate.smk"
 include: "workflow/rules/aggregate.smk"
 include: "workflow/rules/figures.smk"
+include: "workflow/rules/regress.smk"
 
 
 rule all:

@@ -64,3 +64,27 @@ snapshots:
     sweep: bending_rate
     run: rate~1
     title: "Bilayer bending, rate 1 (Fig 9)"
+
+# Regression of the threshold table: `snakemake --cores 2 regress` compares
+# results/thresholds.csv with the reference of this sweep, regenerated only on
+# purpose (`make reference MSG="why"`, logged in tests/reference/CHANGELOG.md).
+regression:
+  reference: tests/reference/thresholds.csv
+  # not thresholds: the number of accepted steps follows the step control; a run
+  # that ends differently shows in `status` and `final_load`
+  ignore: [steps]
+  # passes when |new - ref| <= abs + rel·|ref|, abs in the threshold's unit; a
+  # column not listed here is compared exactly and reported as such
+  tolerances:
+    status: exact                         # kind of ending: completed, diverged, collapsed, failed
+    final_load: {rel: 0.02}               # kV (stretch in tension); a collapse moves by about a step
+    freedericksz_onset_kV: {abs: 0.02}    # interpolated between 80 V steps
+    freedericksz_mid_kV: {abs: 0.02}
+    freedericksz_complete_kV: {abs: 0.03}
+    buckling_critical_kV: {abs: 0.1}      # a recorded step (100 V on the coarse mesh)
+    buckling_mode: exact
+    mode_coefficients: {abs: 0.05}        # each projection coefficient of the formed buckle
+    max_deflection_over_Ly: {rel: 0.1}    # at the last step, so it follows final_load
+    rotation_reversals_kV: {abs: 0.08}    # each reversal, a recorded step (75 V)
+    n_rotation_reversals: exact
+    stress_at_final_stretch_Pa: {rel: 0.01}

@@ -66,3 +66,20 @@ def test_paper_config_lists_every_figure():
     out = r.stdout + r.stderr
     for fig in yaml.safe_load((ROOT / "config" / "paper.yaml").read_text())["figures"]:
         assert f"results/paper/figures/{fig}.png" in out, fig
+
+
+def test_a_bad_regression_tolerance_is_refused_by_the_schema(tmp_path):
+    cfg = _default()
+    cfg["regression"]["tolerances"]["buckling_mode"] = "exakt"
+    r = _dry(tmp_path, cfg)
+    assert r.returncode != 0
+    assert "buckling_mode" in r.stdout + r.stderr or "exakt" in r.stdout + r.stderr
+
+
+def test_the_regress_target_compares_the_threshold_table_with_the_reference():
+    r = subprocess.run([_snakemake(), "-n", "--cores", "1", "-p", "--forcerun", "regression", "regress"],
+                       capture_output=True, text=True, cwd=ROOT)
+    out = r.stdout + r.stderr
+    assert r.returncode == 0, out[-2000:]
+    assert "rule regression" in out and "rule regress" in out
+    assert "tests/reference/thresholds.csv" in out

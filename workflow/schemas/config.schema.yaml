@@ -45,3 +45,26 @@ properties:
         run: {type: string}
         loads: {type: array, items: {type: number}, description: "loads of the panels [kV]"}
         title: {type: string}
+  regression:
+    type: object
+    additionalProperties: false
+    required: [reference, tolerances]
+    description: "regression of the threshold table (snakemake regress, lce regress)"
+    properties:
+      reference: {type: string, pattern: "\\.csv$", description: reference threshold table}
+      ignore:
+        type: array
+        items: {type: string}
+        description: columns that are neither key nor threshold
+      tolerances:
+        type: object
+        description: "per threshold column: exact, or {abs, rel} with |new - ref| <= abs + rel |ref|"
+        additionalProperties:
+          oneOf:
+            - {const: exact}
+            - type: object
+              additionalProperties: false
+              minProperties: 1
+              properties:
+                abs: {type: number, minimum: 0, description: "in the threshold's unit"}
+                rel: {type: number, minimum: 0, description: fraction of the reference value}

@@ -1,11 +1,11 @@
-"""Regression of the threshold table on a coarse Fréedericksz sweep.
+"""The quick regression sweep: two coarse Fréedericksz runs, small enough for the test suite.
 
-    python -m lce_core.regression --write   # regenerate tests/reference/thresholds-coarse.csv on purpose
+    python tests/regression_support.py --write   # regenerate tests/reference/thresholds-coarse.csv on purpose
 
-The sweep is small enough for the test suite (two runs of the canonical case on
-its 10x4 mesh, 100 steps to 8 kV). Tolerances (`TOLERANCES`) are absolute, in kV:
-the thresholds are interpolated between 80 V steps, and legitimate changes of
-numerics (tolerances, predictor) move them by far less than that.
+Two runs of the canonical case on its 10x4 mesh, 100 steps to 8 kV; the table
+is the aggregation's (every threshold column) and is compared with the
+tolerances of the default config's `regression` section, as the default sweep
+is (`make reference` regenerates both references).
 """
 from __future__ import annotations
 
@@ -14,23 +14,29 @@ import tempfile
 from pathlib import Path
 
 import pandas as pd
+import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
 REFERENCE = ROOT / "tests" / "reference" / "thresholds-coarse.csv"
+CONFIG = ROOT / "config" / "config.yaml"
+SWEEP_NAME = "coarse_freedericksz"
 SWEEP = {"case": str(ROOT / "config" / "cases" / "freedericksz-published.yaml"),
          "set": {"loading.phi_max": 8000.0, "loading.steps": 100, "output.fields": False},
          "grid": {"material.theta0": [5.0, 30.0]}}
-COLUMNS = ["run", "theta0", "freedericksz_onset_kV", "freedericksz_mid_kV", "freedericksz_complete_kV"]
-TOLERANCES = {"freedericksz_onset_kV": 0.02, "freedericksz_mid_kV": 0.02, "freedericksz_complete_kV": 0.03}
+
+
+def regression_section() -> dict:
+    """The tolerances the workflow uses (config/config.yaml, section regression)."""
+    return yaml.safe_load(CONFIG.read_text())["regression"]
 
 
 def compute(workdir=None) -> pd.DataFrame:
     import dolfinx_solver  # noqa: F401
 
-    from .analysis.aggregate import aggregate
-    from .parameters import load_case
-    from .runner import run_case
-    from .sweeps import expand
+    from lce_core.analysis.aggregate import aggregate
+    from lce_core.parameters import load_case
+    from lce_core.runner import run_case
+    from lce_core.sweeps import expand
     runs = expand(SWEEP)
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(workdir or tmp)
@@ -39,8 +45,8 @@ def compute(workdir=None) -> pd.DataFrame:
             out = base / r["id"]
             run_case(load_case(SWEEP["case"], r["overrides"]), out, write_fields=False)
             paths.append(out / "history.nc")
-        _, table = aggregate("regression", runs, paths)
-    return table[COLUMNS]
+        _, table = aggregate(SWEEP_NAME, runs, paths)
+    return table
 
 
 def main(argv=None):
