@@ -1,4 +1,5 @@
 """Sweep expansion and the Snakemake workflow's fail-fast checks (dry runs only)."""
+import re
 import shutil
 import subprocess
 import sys
@@ -81,5 +82,6 @@ def test_the_regress_target_compares_the_threshold_table_with_the_reference():
                        capture_output=True, text=True, cwd=ROOT)
     out = r.stdout + r.stderr
     assert r.returncode == 0, out[-2000:]
-    assert "rule regression" in out and "rule regress" in out
-    assert "tests/reference/thresholds.csv" in out
+    jobs = dict(line.split() for line in out.splitlines() if re.fullmatch(r"regress(ion)?\s+\d+", line.strip()))
+    assert jobs == {"regression": "1", "regress": "1"}
+    assert "compare the threshold table with tests/reference/thresholds.csv" in out
