@@ -2,6 +2,7 @@
 #   snakemake --cores 2                              quick default sweep (config/config.yaml)
 #   snakemake --cores 2 --configfile config/paper.yaml   every sweep behind the paper's figures
 #   snakemake --report results/report.html           HTML report with figures and thresholds
+#   snakemake --cores 2 regress                      compare the thresholds with tests/reference
 # A config file given with --configfile is the whole study: config/config.yaml
 # is read only when none is given, since Snakemake would merge the two key by
 # key and the default sweeps would run as well. --config key=value still
@@ -23,6 +24,7 @@ include: "workflow/rules/common.smk"
 include: "workflow/rules/simulate.smk"
 include: "workflow/rules/aggregate.smk"
 include: "workflow/rules/figures.smk"
+include: "workflow/rules/regress.smk"
 
 
 rule all:
