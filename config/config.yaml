@@ -88,3 +88,7 @@ regression:
     rotation_reversals_kV: {abs: 0.08}    # each reversal, a recorded step (75 V)
     n_rotation_reversals: exact
     stress_at_final_stretch_Pa: {rel: 0.01}
+    critical_kV: {abs: 0.01}              # from the tangent, bisected to 0.2 % or 5 V
+    critical_stretch: {abs: 1.0e-4}
+    critical_mode: exact
+    instability: exact                    # buckling, pullin, director-fold or none

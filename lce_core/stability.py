@@ -33,6 +33,7 @@ relative size of the skew part is recorded with every assessment.
 """
 from __future__ import annotations
 
+import json
 import math
 import time
 from dataclasses import dataclass, field
@@ -191,36 +192,56 @@ class StabilityAnalysis:
         return int(nneg)
 
     def _eigen(self, S):
-        """Lowest eigenpairs of the pencil (S, B) by shift-invert at σ = 0.
+        """Lowest eigenpairs of the pencil (S, B) by shift-invert.
 
-        The factorisation of S - 0·B = S that the spectral transform makes also
-        gives the inertia, so eigen mode factorises once per state.
+        The factorisation of S - σB that the spectral transform makes also gives
+        the inertia: at σ = 0 the unstable count, so eigen mode factorises once
+        per stable state. A shift-invert solve finds the eigenvalues nearest σ;
+        when the count says there are negative eigenvalues that the solve at
+        σ = 0 did not reach (a mode that lost its stiffness abruptly), σ moves
+        down (-0.01, -0.1, ... in units of μ0/Ly²) until all of them are found.
         """
         if self._eps is None:
             eps = SLEPc.EPS().create(self.comm)
             eps.setProblemType(SLEPc.EPS.ProblemType.GHEP)   # B is only semi-definite: purified
-            eps.setDimensions(self.n_eigs, PETSc.DECIDE)
-            eps.setTarget(0.0)
             eps.setWhichEigenpairs(SLEPc.EPS.Which.TARGET_REAL)
             eps.setTolerances(1e-9, 500)
-            st = eps.getST()
-            st.setType(SLEPc.ST.Type.SINVERT)
-            st.setShift(0.0)
-            self._cholesky(st.getKSP(), "lce_eigen_")
+            eps.getST().setType(SLEPc.ST.Type.SINVERT)
+            self._cholesky(eps.getST().getKSP(), "lce_eigen_")
             self._eps = eps
         eps = self._eps
         eps.setOperators(S, self.B)
-        eps.solve()
-        nneg, _, _ = eps.getST().getKSP().getPC().getFactorMatrix().getInertia()
-        pairs = []
-        for i in range(min(eps.getConverged(), self.n_eigs)):
-            v = S.createVecRight()
-            lam = eps.getEigenpair(i, v).real
-            pairs.append((lam, v))
-        pairs.sort(key=lambda p: p[0])
+        nneg, unstable, pairs = None, 0, []
+        for sigma in (0.0, -1e-2, -1e-1, -1.0, -10.0, -100.0):
+            eps.setTarget(sigma)
+            eps.getST().setShift(sigma)
+            eps.setDimensions(self.n_eigs + unstable, PETSc.DECIDE)
+            eps.solve()
+            if nneg is None:
+                nneg, _, _ = eps.getST().getKSP().getPC().getFactorMatrix().getInertia()
+                unstable = int(nneg) - self.expected_negatives
+            pairs = []
+            for i in range(eps.getConverged()):
+                v = S.createVecRight()
+                pairs.append((eps.getEigenpair(i, v).real, v))
+            pairs.sort(key=lambda p: p[0])
+            if sum(1 for lam, _ in pairs if lam < 0) >= unstable:
+                break
+        pairs = pairs[:max(self.n_eigs, unstable)]
         vals = np.full(self.n_eigs, np.nan)
-        vals[:len(pairs)] = [p[0] for p in pairs]
+        k = min(len(pairs), self.n_eigs)
+        vals[:k] = [p[0] for p in pairs[:k]]
         return int(nneg), vals, [p[1] for p in pairs]
+
+    def overlap(self, v, w) -> float:
+        """|v·Bw| / (‖v‖_B ‖w‖_B): 1 for the same mode shape, 0 for B-orthogonal ones."""
+        Bw, Bv = self.B.createVecLeft(), self.B.createVecLeft()
+        self.B.mult(w, Bw)
+        self.B.mult(v, Bv)
+        num, nv, nw = abs(v.dot(Bw)), v.dot(Bv), w.dot(Bw)
+        Bw.destroy()
+        Bv.destroy()
+        return num / math.sqrt(max(nv * nw, 1e-300))
 
     # ------------------------------------------------------------ classify
     def classify(self, vec) -> dict:
@@ -318,22 +339,39 @@ def locate_critical(solver, stability, stable, unstable, count_stable, rtol=2e-3
             hi = solver.save_state()
         else:
             lo = solver.save_state()
+    # modes already unstable on the stable side: the new one is the negative mode
+    # of the unstable side least like any of them
+    old = []
+    if count_stable > 0:
+        solver.restore_state(lo)
+        b = stability.assess(eigen=True)
+        old = [v for lam, v in zip(b.eigenvalues, b.vectors) if lam < 0]
     solver.restore_state(hi)
     a = stability.assess(eigen=True)
-    if not a.vectors:
-        raise RuntimeError("stability: no eigenpair converged at the critical point")
-    # the eigenvector of the (most) negative eigenvalue is the mode that went unstable
-    i = int(np.nanargmin(a.eigenvalues[:len(a.vectors)]))
-    info = stability.classify(a.vectors[i])
+    negative = [(lam, v) for lam, v in zip(a.eigenvalues, a.vectors) if lam < 0]
+    if not negative:
+        raise RuntimeError("stability: no negative eigenpair converged at the critical point")
+    overlap = [max((stability.overlap(v, w) for w in old), default=0.0) for _, v in negative]
+    i = int(np.argmin(overlap)) if old else int(np.argmin([lam for lam, _ in negative]))
+    lam, vec = negative[i]
+    info = stability.classify(vec)
     cp = CriticalPoint(load=setup.load_value(hi["t"]),
                        bracket=(setup.load_value(lo["t"]), setup.load_value(hi["t"])),
-                       eigenvalue=float(a.eigenvalues[i]), vector=a.vectors[i], **info)
+                       eigenvalue=float(lam), vector=vec, **info)
     return cp, hi
 
 
 class StabilityMonitor:
-    """Stability of every accepted step of a run: the record, the first critical
-    point (bisection in load) and, optionally, branch switching onto its mode."""
+    """Stability of every accepted step of a run: the record, the critical points
+    (each rise of the unstable count, bisected in load) and, optionally, branch
+    switching onto the first buckling mode.
+
+    The critical point of the run is its first instability that deforms the
+    body (buckling or a localised mode); director folds are recorded as events
+    of their own and never taken for it.
+    """
+
+    MAX_EVENTS = 8      # bisections per run; later rises are recorded in the count only
 
     def __init__(self, solver, numerics, dt, log=lambda m: None):
         self.solver = solver
@@ -346,13 +384,19 @@ class StabilityMonitor:
         self.switch = numerics["branch_switching"]
         self.amplitude = numerics["branch_switch_amplitude"]
         self.rtol = numerics["critical_rtol"]
-        self.critical: CriticalPoint | None = None
+        self.events: list[CriticalPoint] = []
+        self.switched = False
         self.time = 0.0              # assessments of the accepted steps [s]
-        self.bisection_time = 0.0    # locating the critical point: re-solves and assessments [s]
+        self.bisection_time = 0.0    # locating critical points: re-solves and assessments [s]
         self._before = None
         self._last = self._assess()
         self.log(f"stability ({self.analysis.mode}): {self._describe(self._last)} at the start "
                  f"({self.analysis.expected_negatives} negatives owed to p and free φ)")
+
+    @property
+    def critical(self) -> CriticalPoint | None:
+        """The first instability that is not a director fold."""
+        return next((e for e in self.events if e.instability != "director-fold"), None)
 
     def _assess(self, eigen=None):
         t0 = time.perf_counter()
@@ -367,30 +411,30 @@ class StabilityMonitor:
         return f"{a.unstable_count} unstable mode(s){eig}"
 
     def before_step(self):
-        """Keep the last accepted state while no critical point is known (bisection starts there)."""
-        if self.critical is None:
+        """Keep the last accepted state (a bisection starts there)."""
+        if len(self.events) < self.MAX_EVENTS:
             self._before = self.solver.save_state()
 
     def after_step(self):
-        """Assess the new state; at the first rise of the unstable count locate the critical point."""
+        """Assess the new state; where the unstable count rises, locate the critical point."""
         a = self._assess()
-        if self.critical is None and self._before is not None and \
-                a.unstable_count > self._last.unstable_count:
+        if self._before is not None and a.unstable_count > self._last.unstable_count:
             t0 = time.perf_counter()
             after = self.solver.save_state()
-            cp, unstable = locate_critical(self.solver, self.analysis, self._before, after,
-                                           self._last.unstable_count, self.rtol, self.log)
-            self.critical = cp
+            cp, _ = locate_critical(self.solver, self.analysis, self._before, after,
+                                    self._last.unstable_count, self.rtol, self.log)
+            self.events.append(cp)
             self.log(f"  stability: critical load {self._load_label(cp.load)} "
                      f"(bracket {self._load_label(cp.bracket[0])} - {self._load_label(cp.bracket[1])}): "
                      f"{cp.instability}, mode {cp.mode}, eigenvalue {cp.eigenvalue:.3e}, "
                      f"θ share {cp.director_share:.2f}, top-node share {cp.local_share:.2f}")
-            if self.switch:
-                self._perturb(cp.vector)
+            if self.switch and not self.switched and cp.instability == "buckling":
+                self._perturb(cp.vector)            # continue from the critical state
+                self.switched = True
                 a = self._assess()
             else:
                 self.solver.restore_state(after)
-            self.bisection_time = time.perf_counter() - t0
+            self.bisection_time += time.perf_counter() - t0
         self._last = a
         self._before = None
 
@@ -441,27 +485,40 @@ class StabilityMonitor:
             "lowest eigenvalues of the quasi-static Hessian reduced on (u, θ), per unit "
             "L2-norm of (u/Ly, θ), in units of μ0/Ly² (NaN: not computed)", "1")}
 
-    def attributes(self) -> dict:
-        """critical_load [V or 1], critical_mode, instability, critical_location [m] (+ details)."""
+    def _si(self, load):
         s = self.solver
+        return load * s.scales.potential if s.setup.electric else load
+
+    def _event(self, e: CriticalPoint) -> dict:
+        return {"load": self._si(e.load), "instability": e.instability, "mode": e.mode,
+                "eigenvalue": e.eigenvalue, "parity": None if math.isnan(e.parity) else e.parity,
+                "location_m": [float(v) * self.solver.scales.length for v in e.location]}
+
+    def attributes(self) -> dict:
+        """critical_load [V or 1], critical_mode, instability, critical_location [m] (+ details).
+
+        `instability` is "none" when the run stayed stable or only its director
+        folded; the folds are in `director_fold_load` and the events list.
+        """
+        unit = "V" if self.solver.setup.electric else "1"
+        folds = [e for e in self.events if e.instability == "director-fold"]
         out = {"stability_mode": self.analysis.mode, "stability_time_s": self.time,
                "stability_bisection_time_s": self.bisection_time,
-               "stability_saddle_negatives": self.analysis.expected_negatives}
+               "stability_saddle_negatives": self.analysis.expected_negatives,
+               "stability_events_json": json.dumps([self._event(e) for e in self.events]),
+               "director_fold_load": self._si(folds[0].load) if folds else np.nan,
+               "director_fold_load_units": unit,
+               "critical_load_units": unit, "critical_location_units": "m"}
         cp = self.critical
-        electric = s.setup.electric
-        unit = "V" if electric else "1"
-        scale = s.scales.potential if electric else 1.0
         if cp is None:
-            out.update(critical_load=np.nan, critical_load_units=unit, critical_mode=0,
-                       instability="none", critical_location=[np.nan, np.nan],
-                       critical_location_units="m")
+            out.update(critical_load=np.nan, critical_mode=0, instability="none",
+                       critical_location=[np.nan, np.nan])
             return out
-        out.update(critical_load=cp.load * scale, critical_load_units=unit,
-                   critical_bracket=[b * scale for b in cp.bracket],
+        out.update(critical_load=self._si(cp.load),
+                   critical_bracket=[self._si(b) for b in cp.bracket],
                    critical_mode=cp.mode if cp.instability == "buckling" else 0,
                    instability=cp.instability,
-                   critical_location=[float(v) * s.scales.length for v in cp.location],
-                   critical_location_units="m",
+                   critical_location=[float(v) * self.solver.scales.length for v in cp.location],
                    critical_eigenvalue=cp.eigenvalue,
                    critical_parity=cp.parity,
                    critical_director_share=cp.director_share,

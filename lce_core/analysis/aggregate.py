@@ -51,6 +51,11 @@ def run_thresholds(ds: xr.Dataset) -> dict:
         out["mode_coefficients"] = ";".join(f"{c:.3f}" for c in coef)
         out["max_deflection_over_Ly"] = float(amp[-1] / (ds.attrs["param_geometry_Lx"]
                                                           / ds.attrs["param_geometry_aspect_ratio"]))
+    if "instability" in ds.attrs:          # from the quasi-static tangent (lce_core.stability)
+        crit = float(ds.attrs["critical_load"])
+        out["critical_kV" if axis == "phi" else "critical_stretch"] = crit / 1e3 if axis == "phi" else crit
+        out["critical_mode"] = int(ds.attrs["critical_mode"])
+        out["instability"] = str(ds.attrs["instability"])
     if case == "bending":
         turns = th.direction_changes(x, ds["tip_rotation"].values)
         out["rotation_reversals_kV"] = ";".join(f"{v:.3f}" for v in turns)
