@@ -12,6 +12,12 @@ Published-script reference on this 2-core machine: Fréedericksz ≈ 300 s cold
 cell collapses (status `collapsed`, exit code 4; see README, Numerics):
 
     python benchmarks/bench_cases.py --cases bending-published buckling-published --ranks 1 2 --modes cold
+
+Cost of the stability analysis (numerics.stability), warm cache, to 3 kV
+(before the first instability, so no bisection enters):
+
+    python benchmarks/bench_cases.py --cases buckling-published --modes warm \
+        --stability off inertia eigen --set loading.phi_max=3000 loading.steps=100
 """
 from __future__ import annotations
 
@@ -29,10 +35,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def run(case: str, cache: Path, ranks: int, out: Path):
+def run(case: str, cache: Path, ranks: int, out: Path, sets=()):
     env = dict(os.environ, XDG_CACHE_HOME=str(cache), OMP_NUM_THREADS="1")
     cmd = [sys.executable, "-m", "lce_core.cli", "run", str(ROOT / "config" / "cases" / f"{case}.yaml"),
-           "--out", str(out), "--no-fields"]
+           "--out", str(out), "--no-fields"] + [a for kv in sets for a in ("--set", kv)]
     if ranks > 1:
         mpirun = Path(sys.executable).parent / "mpirun"
         cmd = [str(mpirun if mpirun.exists() else "mpirun"), "-n", str(ranks)] + cmd
@@ -47,11 +53,24 @@ def run(case: str, cache: Path, ranks: int, out: Path):
     rss = re.search(r"Maximum resident set size \(kbytes\): (\d+)", p.stderr)
     nsteps = int(steps.group(1)) if steps else 0
     setup_s = float(setup.group(1)) if setup else float("nan")
-    return {"case": case, "ranks": ranks, "wall_s": round(wall, 1), "setup_jit_s": round(setup_s, 1),
+    stab = re.search(r"stability \((\w+)\)", log)
+    return {"case": case, "ranks": ranks, "stability": stab.group(1) if stab else "off",
+            "stability_s": _stability_time(out), "wall_s": round(wall, 1), "setup_jit_s": round(setup_s, 1),
             "steps": nsteps,
             "mean_step_s": round((float(steps.group(2)) - setup_s) / nsteps, 4) if nsteps else None,
             "peak_rss_MiB": round(int(rss.group(1)) / 1024, 1) if rss else None,
             "exit_code": p.returncode, "status": status.split(";")[0]}
+
+
+def _stability_time(out: Path):
+    """Time spent in stability assessments and bisections [s], from the history's attributes."""
+    import h5py
+    try:
+        with h5py.File(out / "history.nc", "r") as f:
+            return round(float(f.attrs.get("stability_time_s", 0.0))
+                         + float(f.attrs.get("stability_bisection_time_s", 0.0)), 1)
+    except OSError:
+        return None
 
 
 def main(argv=None):
@@ -60,6 +79,10 @@ def main(argv=None):
     ap.add_argument("--ranks", nargs="+", type=int, default=[1])
     ap.add_argument("--modes", nargs="+", default=["cold", "warm"], choices=["cold", "warm"],
                     help="cold: empty JIT cache; warm: the cache of the preceding run")
+    ap.add_argument("--stability", nargs="+", default=[None], choices=["off", "inertia", "eigen"],
+                    help="numerics.stability per run (default: the case file's)")
+    ap.add_argument("--set", nargs="+", default=[], metavar="SECTION.KEY=VALUE",
+                    help="overrides for every run, e.g. loading.phi_max=3000")
     args = ap.parse_args(argv)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -68,16 +91,25 @@ def main(argv=None):
             cache = tmp / f"cache-{case}"
             for ranks in args.ranks:
                 for label in args.modes:
-                    if label == "cold":
-                        shutil.rmtree(cache, ignore_errors=True)
-                    r = run(case, cache, ranks, tmp / f"{case}-{ranks}-{label}")
-                    r["jit_cache"] = label
-                    rows.append(r)
-                    print(json.dumps(r), flush=True)
-    print("\ncase                       ranks cache  wall[s]  setup+JIT[s]  steps  s/step   peak RSS[MiB]  status")
+                    for stab in args.stability:
+                        if label == "cold":
+                            shutil.rmtree(cache, ignore_errors=True)
+                        sets = args.set + ([f"numerics.stability={stab}"] if stab else [])
+                        r = run(case, cache, ranks, tmp / f"{case}-{ranks}-{label}-{stab}", sets)
+                        r["jit_cache"] = label
+                        rows.append(r)
+                        print(json.dumps(r), flush=True)
+    print("\ncase                       ranks cache stability  wall[s]  stab[s]  setup+JIT[s]  steps  s/step"
+          "   peak RSS[MiB]  status")
     for r in rows:
-        print(f"{r['case']:26s} {r['ranks']:5d} {r['jit_cache']:5s} {r['wall_s']:8.1f} {r['setup_jit_s']:13.1f} "
-              f"{r['steps']:6d} {r['mean_step_s'] or 0:7.4f} {r['peak_rss_MiB'] or 0:14.1f}  {r['status']}")
+        print(f"{r['case']:26s} {r['ranks']:5d} {r['jit_cache']:5s} {r['stability']:9s} {r['wall_s']:8.1f} "
+              f"{r['stability_s'] or 0:8.1f} {r['setup_jit_s']:13.1f} {r['steps']:6d} {r['mean_step_s'] or 0:7.4f} "
+              f"{r['peak_rss_MiB'] or 0:14.1f}  {r['status']}")
+    base = {(r["case"], r["ranks"], r["jit_cache"]): r["wall_s"] for r in rows if r["stability"] == "off"}
+    for r in rows:
+        key = (r["case"], r["ranks"], r["jit_cache"])
+        if r["stability"] != "off" and key in base:
+            print(f"stability {r['stability']:8s} on {r['case']}: +{100 * (r['wall_s'] / base[key] - 1):.0f} % wall time")
 
 
 if __name__ == "__main__":

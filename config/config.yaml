@@ -25,6 +25,11 @@ sweeps:
     case: config/cases/buckling-published.yaml
     set: {geometry.nx: 40, geometry.ny: 4, loading.steps: 60}
     grid: {material.r: [1.5, 2.1]}
+  buckling_modes:
+    # mode selection from the tangent (Figs 14, 16) on a coarse mesh: ramp rate × electrode height
+    case: config/cases/buckling-mode2.yaml
+    set: {geometry.nx: 56, geometry.ny: 4, loading.steps: 120, loading.phi_max: 5400.0}
+    grid: {loading.rate: [10.0, 0.01], geometry.electrode_height: [0.3333333333333333, 0.5]}
   uniaxial:
     case: config/cases/uniaxial-paper.yaml
     set: {loading.steps: 30, geometry.nx: 10, geometry.ny: 2}
@@ -53,6 +58,14 @@ figures:
     sweeps: [buckling_r]
     responses: [lambda1, theta, midline_amplitude]
     title: "Clamped-clamped buckling: r (Fig 13)"
+  mode_map:
+    kind: mode_map
+    sweeps: [buckling_modes]
+    title: "Critical mode from the tangent, Lx/Ly = 14 (coarse; Figs 14, 16)"
+  buckling_eigenvalues:
+    kind: eigenvalue_paths
+    sweeps: [buckling_modes]
+    title: "Lowest eigenvalues of the quasi-static Hessian (coarse)"
 
 snapshots:
   fig6_freedericksz_snapshots:

@@ -35,6 +35,11 @@ sweeps:
   fig16_rate:
     case: config/cases/buckling-mode2.yaml
     grid: {loading.rate: [10.0, 1.0, 0.1, 0.01]}
+  mode_map:
+    # electrode placement and mode selection: ramp rate × y_e × Lx/Ly (140 × 10 mesh)
+    case: config/cases/buckling-mode2.yaml
+    grid: {loading.rate: [10.0, 1.0, 0.1, 0.01], geometry.electrode_height: [0.3333333333333333, 0.5, 0.6666666666666666],
+           geometry.aspect_ratio: [10.0, 14.0]}
   fig5_uniaxial:
     case: config/cases/uniaxial-paper.yaml
     grid: {material.theta0: [0.0, 30.0, 45.0, 60.0], loading.strain_rate: [0.1, 0.01, 0.001]}
@@ -48,6 +53,8 @@ figures:
   fig13_buckling: {kind: voltage_response, sweeps: [fig13_r, fig13_theta0], responses: [lambda1, midline_amplitude], title: "Fig 13"}
   fig15_buckling_rate: {kind: voltage_response, sweeps: [fig15_rate], title: "Fig 15"}
   fig16_buckling_rate: {kind: voltage_response, sweeps: [fig16_rate], title: "Fig 16"}
+  fig16_eigenvalues: {kind: eigenvalue_paths, sweeps: [fig16_rate], title: "Fig 16 case: lowest eigenvalues"}
+  mode_map: {kind: mode_map, sweeps: [mode_map], title: "Critical mode from the tangent"}
 
 snapshots:
   fig6_snapshots: {sweep: fig7_theta0, run: theta0~5, loads: [0.0, 3.5, 4.5, 5.5, 7.0, 8.2], title: "Fig 6"}

@@ -61,6 +61,64 @@ def voltage_response(datasets: dict, out, responses=("theta", "lambda1"), title=
     _save(fig, out)
 
 
+def mode_map(ds: xr.Dataset, out, title=""):
+    """Mode selection (Figs 14, 16): ramp rate × electrode height, a panel per Lx/Ly;
+    each cell coloured by the critical mode from the tangent and labelled with its
+    critical voltage [kV] (blank: no buckling before the run ended)."""
+    sns.set_theme(style="white", context="paper")
+    ratios = ds["aspect_ratio"].values if "aspect_ratio" in ds.dims else [None]
+    rates, heights = ds["rate"].values, ds["electrode_height"].values
+    fig, axes = plt.subplots(1, len(ratios), figsize=(3.4 * len(ratios) + 0.8, 3.0), squeeze=False)
+    cmap = matplotlib.colors.ListedColormap(["0.85", "tab:blue", "tab:orange", "tab:green", "tab:red"])
+    for ax, ratio in zip(axes[0], ratios):
+        sub = ds.sel(aspect_ratio=ratio) if ratio is not None else ds
+        mode = sub["critical_mode"].transpose("electrode_height", "rate").values
+        kv = sub["critical_kV"].transpose("electrode_height", "rate").values
+        mesh = ax.pcolormesh(np.arange(len(rates) + 1), np.arange(len(heights) + 1),
+                             np.nan_to_num(mode, nan=0.0), cmap=cmap, vmin=-0.5, vmax=4.5)
+        for i in range(len(heights)):
+            for j in range(len(rates)):
+                if np.isfinite(kv[i, j]):
+                    ax.text(j + 0.5, i + 0.5, f"{kv[i, j]:.2f}", ha="center", va="center", fontsize=8)
+        ax.set_xticks(np.arange(len(rates)) + 0.5, [f"{r:g}" for r in rates])
+        ax.set_yticks(np.arange(len(heights)) + 0.5, [f"{h:.2f}" for h in heights])
+        ax.set_xlabel(AXIS_LABELS["rate"])
+        ax.set_ylabel(AXIS_LABELS["electrode_height"])
+        ax.set_title(rf"$L_x/L_y$ = {ratio:g}" if ratio is not None else "", fontsize=9)
+    cb = fig.colorbar(mesh, ax=axes[0].tolist(), ticks=range(5))
+    cb.set_label("critical mode (0: none)")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    _save(fig, out)
+
+
+def eigenvalue_paths(datasets: dict, out, title=""):
+    """Lowest eigenvalues of the quasi-static reduced Hessian against voltage, a panel per run."""
+    sns.set_theme(style="whitegrid", context="paper")
+    panels = [(name, ds, i) for name, ds in datasets.items() for i in range(ds.sizes["run"])]
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.6 * len(panels), 3.2), squeeze=False, sharey=True)
+    for ax, (name, ds, i) in zip(axes[0], panels):
+        kv = ds["raw_phi"].values[i] / 1e3
+        ev = ds["raw_stability_eigenvalues"].values[i]
+        for k in range(ev.shape[1]):
+            ax.plot(kv, ev[:, k], lw=1.0, label=f"{k + 1}")
+        ax.axhline(0.0, color="k", lw=0.6)
+        crit = ds["critical_kV"].values.ravel()[i] if "critical_kV" in ds else np.nan
+        if np.isfinite(crit):
+            mode = int(ds["critical_mode"].values.ravel()[i])
+            ax.axvline(crit, color="tab:red", ls="--", lw=0.8)
+            ax.annotate(f"mode {mode}, {crit:.2f} kV", (crit, 0.0), fontsize=7, rotation=90,
+                        va="bottom", ha="right")
+        ax.set_xlabel(r"$\phi$ [kV]")
+        ax.set_title(f"{name}: {ds['run'].values[i]}", fontsize=9)
+    axes[0, 0].set_ylabel(r"eigenvalue [$\mu_0/L_y^2$]")
+    axes[0, -1].legend(title="eigenvalue", fontsize=7, title_fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    _save(fig, out)
+
+
 def stress_stretch(ds: xr.Dataset, out, title=""):
     """Uniaxial engineering stress [MPa] against stretch: panel per θ0, colour by rate."""
     sns.set_theme(style="whitegrid", context="paper")

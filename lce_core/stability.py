@@ -64,6 +64,11 @@ class Assessment:
     eigenvalues: np.ndarray                  # lowest reduced-Hessian eigenvalues (NaN: not computed)
     asymmetry: float                         # ‖A - Aᵀ‖_F / ‖A + Aᵀ‖_F
     vectors: list = field(default_factory=list, repr=False)   # eigenvectors (PETSc Vec in W)
+    values: list = field(default_factory=list)                 # their eigenvalues (all computed)
+
+    def negative(self):
+        """(eigenvalue, eigenvector) of every computed negative eigenvalue."""
+        return [(lam, v) for lam, v in zip(self.values, self.vectors) if lam < 0]
 
 
 @dataclass
@@ -174,13 +179,14 @@ class StabilityAnalysis:
         eigen = (self.mode == "eigen") if eigen is None else eigen
         S, asym = self.quasi_static_tangent()
         vals = np.full(self.n_eigs, np.nan)
-        vectors = []
+        pairs = []
         if eigen:
-            nneg, vals, vectors = self._eigen(S)
+            nneg, vals, pairs = self._eigen(S)
         else:
             nneg = self._inertia(S)
         S.destroy()
-        return Assessment(nneg - self.expected_negatives, vals, asym, vectors)
+        return Assessment(nneg - self.expected_negatives, vals, asym,
+                          [v for _, v in pairs], [lam for lam, _ in pairs])
 
     def _inertia(self, S):
         if self._ksp is None:
@@ -231,7 +237,7 @@ class StabilityAnalysis:
         vals = np.full(self.n_eigs, np.nan)
         k = min(len(pairs), self.n_eigs)
         vals[:k] = [p[0] for p in pairs[:k]]
-        return int(nneg), vals, [p[1] for p in pairs]
+        return int(nneg), vals, pairs
 
     def overlap(self, v, w) -> float:
         """|v·Bw| / (‖v‖_B ‖w‖_B): 1 for the same mode shape, 0 for B-orthogonal ones."""
@@ -344,11 +350,9 @@ def locate_critical(solver, stability, stable, unstable, count_stable, rtol=2e-3
     old = []
     if count_stable > 0:
         solver.restore_state(lo)
-        b = stability.assess(eigen=True)
-        old = [v for lam, v in zip(b.eigenvalues, b.vectors) if lam < 0]
+        old = [v for _, v in stability.assess(eigen=True).negative()]
     solver.restore_state(hi)
-    a = stability.assess(eigen=True)
-    negative = [(lam, v) for lam, v in zip(a.eigenvalues, a.vectors) if lam < 0]
+    negative = stability.assess(eigen=True).negative()
     if not negative:
         raise RuntimeError("stability: no negative eigenpair converged at the critical point")
     overlap = [max((stability.overlap(v, w) for w in old), default=0.0) for _, v in negative]
@@ -372,6 +376,7 @@ class StabilityMonitor:
     """
 
     MAX_EVENTS = 8      # bisections per run; later rises are recorded in the count only
+    MAX_FOLDS = 1       # director folds bisected (eigen mode); later ones are listed at their step
 
     def __init__(self, solver, numerics, dt, log=lambda m: None):
         self.solver = solver
@@ -419,6 +424,9 @@ class StabilityMonitor:
         """Assess the new state; where the unstable count rises, locate the critical point."""
         a = self._assess()
         if self._before is not None and a.unstable_count > self._last.unstable_count:
+            if self._repeated_fold(a):
+                self._last, self._before = a, None
+                return
             t0 = time.perf_counter()
             after = self.solver.save_state()
             cp, _ = locate_critical(self.solver, self.analysis, self._before, after,
@@ -437,6 +445,31 @@ class StabilityMonitor:
             self.bisection_time += time.perf_counter() - t0
         self._last = a
         self._before = None
+
+    def _repeated_fold(self, a: Assessment) -> bool:
+        """In eigen mode, a rise whose new mode is one more director fold is listed at its
+        step without bisection: the director balance folds node after node as the
+        transition sweeps through a layer, and bisecting each would cost a run's worth
+        of re-solves without telling more."""
+        folds = sum(e.instability == "director-fold" for e in self.events)
+        if folds < self.MAX_FOLDS or not a.vectors:
+            return False
+        old = [v for _, v in self._last.negative()]
+        new = a.negative()
+        if not new:
+            return False
+        scores = [max((self.analysis.overlap(v, w) for w in old), default=0.0) for _, v in new]
+        lam, vec = new[int(np.argmin(scores))]
+        info = self.analysis.classify(vec)
+        if info["instability"] != "director-fold":
+            return False
+        load = self.solver.setup.load_value(self.solver.t)
+        before = self.solver.setup.load_value(self._before["t"])
+        self.events.append(CriticalPoint(load=load, bracket=(before, load), eigenvalue=float(lam),
+                                         vector=None, **info))
+        self.log(f"  stability: director fold between {self._load_label(before)} and "
+                 f"{self._load_label(load)} (not bisected)")
+        return True
 
     def _perturb(self, vec):
         """w ← w + a v on the unstable state (and on its committed copies, so that no
@@ -472,7 +505,16 @@ class StabilityMonitor:
     def record(self) -> dict:
         a = self._last
         return {"unstable_count": a.unstable_count, "stability_eigenvalues": a.eigenvalues.copy(),
-                "tangent_asymmetry": a.asymmetry}
+                "stability_eigenmodes": self._mode_labels(a), "tangent_asymmetry": a.asymmetry}
+
+    def _mode_labels(self, a: Assessment) -> np.ndarray:
+        """Per recorded eigenpair: its clamped-clamped mode number (global modes), 0 for a
+        localised mode, -1 for a director mode; -2 where not computed."""
+        labels = np.full(self.analysis.n_eigs, -2, dtype=np.int64)
+        for i, v in enumerate(a.vectors[:self.analysis.n_eigs]):
+            info = self.analysis.classify(v)
+            labels[i] = {"director-fold": -1, "pullin": 0}.get(info["instability"], info["mode"])
+        return labels
 
     def history_variables(self) -> dict:
         return {"unstable_count": ("1", "negative eigenvalues of the quasi-static Hessian reduced on (u, θ)"),
@@ -480,7 +522,11 @@ class StabilityMonitor:
 
     def history_profiles(self) -> dict:
         n = self.analysis.n_eigs
-        return {"stability_eigenvalues": (
+        return {"stability_eigenmodes": (
+            "eig", np.arange(n), "1",
+            "kind of each recorded eigenpair: clamped-clamped mode number of a global mode "
+            "(0 where the case has no mode numbering), 0 localised, -1 director, -2 not computed", "1"),
+            "stability_eigenvalues": (
             "eig", np.arange(n), "1",
             "lowest eigenvalues of the quasi-static Hessian reduced on (u, θ), per unit "
             "L2-norm of (u/Ly, θ), in units of μ0/Ly² (NaN: not computed)", "1")}

@@ -86,8 +86,7 @@ def test_inertia_count_equals_the_negative_eigenvalues_before_and_after_a_crossi
         _step_to(solver, shortening)
         inertia = stab.assess(eigen=False)
         eigen = stab.assess(eigen=True)
-        converged = eigen.eigenvalues[~np.isnan(eigen.eigenvalues)]
-        assert inertia.unstable_count == eigen.unstable_count == int(np.sum(converged < 0))
+        assert inertia.unstable_count == eigen.unstable_count == len(eigen.negative())
         counts.append(inertia.unstable_count)
     assert counts == [0, 1]
 
@@ -131,9 +130,10 @@ def test_reference_state_has_no_unstable_mode(name, overrides):
 
 
 def test_bilayer_buckling_is_located_from_the_tangent_before_the_jump(tmp_path):
-    """The tangent loses stability in a global mode before the mid-line jumps (coarse mesh)."""
+    """The tangent loses stability in a global mode before the mid-line jumps (coarse mesh;
+    on 20×2 the lowest eigenvalue only dips to ~0.005 and recovers: an imperfect bifurcation)."""
     case = load_case(CASES / "buckling-published.yaml",
-                     {"geometry.nx": 20, "geometry.ny": 2, "loading.steps": 40, "loading.phi_max": 4800.0,
+                     {"geometry.nx": 40, "geometry.ny": 4, "loading.steps": 40, "loading.phi_max": 4400.0,
                       "output.midline_points": 41})
     code, status = run_case(case, tmp_path, write_fields=False)
     assert code in (EXIT_OK, EXIT_COLLAPSED, EXIT_DIVERGED), status

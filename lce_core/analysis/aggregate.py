@@ -116,11 +116,40 @@ def aggregate(sweep: str, runs: list[dict], paths: list, n_points: int = 121):
         row.update(run_thresholds(h))
         rows.append(row)
     table = pd.DataFrame(rows)
+    _thresholds_as_data(ds, table, runs, axes, axis_values, load)
+    neig = max((h.sizes.get("eig", 0) for h in hist), default=0)
+    if neig:
+        raw = np.full((len(runs), nmax, neig), np.nan)
+        for i, h in enumerate(hist):
+            if "stability_eigenvalues" in h:
+                raw[i, :h.sizes["time"], :h.sizes["eig"]] = h["stability_eigenvalues"].values
+        ref = next(h for h in hist if "stability_eigenvalues" in h)
+        attrs = dict(ref["stability_eigenvalues"].attrs)
+        attrs["long_name"] = "raw history: " + attrs.get("long_name", "")
+        ds["raw_stability_eigenvalues"] = (("run", "step", "eig"), raw, attrs)
     ds.attrs = {"sweep": sweep, "title": f"sweep {sweep}", "axes": json.dumps(axes),
                 "code_version": hist[0].attrs.get("code_version", "") if hist else "",
                 "case_file": hist[0].attrs.get("case_file", "") if hist else "",
                 "thresholds_json": table.to_json(orient="records")}
     return ds, table
+
+
+THRESHOLD_UNITS = {"_kV": "kV", "_Pa": "Pa"}
+
+
+def _thresholds_as_data(ds, table, runs, axes, axis_values, load):
+    """Every numeric threshold of the table as a variable over the sweep axes (NaN: not reached)."""
+    skip = {"sweep", "run", "case", "steps", *axes}
+    for col in table.columns:
+        if col in skip or not pd.api.types.is_numeric_dtype(table[col]):
+            continue
+        arr = np.full([len(axis_values[a]) for a in axes], np.nan)
+        for r, value in zip(runs, table[col].values):
+            arr[tuple(axis_values[a].index(r["params"][a]) for a in axes)] = value
+        unit = next((u for suffix, u in THRESHOLD_UNITS.items() if col.endswith(suffix)), "1")
+        if col == "final_load" and load == "phi":
+            unit = "kV"
+        ds[col] = (axes, arr, {"units": unit, "long_name": f"threshold {col} of each run"})
 
 
 def write_dataset(ds: xr.Dataset, path):

@@ -28,7 +28,7 @@ properties:
       additionalProperties: false
       required: [kind, sweeps]
       properties:
-        kind: {type: string, enum: [voltage_response, stress_stretch]}
+        kind: {type: string, enum: [voltage_response, stress_stretch, mode_map, eigenvalue_paths]}
         sweeps: {type: array, items: {type: string}, minItems: 1}
         responses:
           type: array

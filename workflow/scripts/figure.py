@@ -11,6 +11,10 @@ out = Path(snakemake.output.png).with_suffix("")  # noqa: F821
 if spec["kind"] == "voltage_response":
     figures.voltage_response(datasets, out, responses=spec.get("responses", ["theta", "lambda1"]),
                              title=spec.get("title", ""))
+elif spec["kind"] == "mode_map":
+    figures.mode_map(next(iter(datasets.values())), out, title=spec.get("title", ""))
+elif spec["kind"] == "eigenvalue_paths":
+    figures.eigenvalue_paths(datasets, out, title=spec.get("title", ""))
 elif spec["kind"] == "stress_stretch":
     figures.stress_stretch(next(iter(datasets.values())), out, title=spec.get("title", ""))
 with open(snakemake.log[0], "w") as log:  # noqa: F821
