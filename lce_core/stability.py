@@ -390,6 +390,7 @@ class StabilityMonitor:
         self.amplitude = numerics["branch_switch_amplitude"]
         self.rtol = numerics["critical_rtol"]
         self.events: list[CriticalPoint] = []
+        self.margin = (math.inf, math.nan, -2)     # lowest eigenvalue of a stable state, its load, its label
         self.switched = False
         self.time = 0.0              # assessments of the accepted steps [s]
         self.bisection_time = 0.0    # locating critical points: re-solves and assessments [s]
@@ -504,8 +505,14 @@ class StabilityMonitor:
     # ------------------------------------------------------------ output
     def record(self) -> dict:
         a = self._last
+        labels = self._mode_labels(a)
+        lowest = a.eigenvalues[0]
+        # the smallest margin of a stable state: where an imperfect bifurcation (the
+        # eigenvalue dips toward zero and recovers, no crossing) comes closest
+        if a.unstable_count == 0 and np.isfinite(lowest) and lowest < self.margin[0]:
+            self.margin = (float(lowest), self.solver.setup.load_value(self.solver.t), int(labels[0]))
         return {"unstable_count": a.unstable_count, "stability_eigenvalues": a.eigenvalues.copy(),
-                "stability_eigenmodes": self._mode_labels(a), "tangent_asymmetry": a.asymmetry}
+                "stability_eigenmodes": labels, "tangent_asymmetry": a.asymmetry}
 
     def _mode_labels(self, a: Assessment) -> np.ndarray:
         """Per recorded eigenpair: its clamped-clamped mode number (global modes), 0 for a
@@ -554,7 +561,10 @@ class StabilityMonitor:
                "stability_events_json": json.dumps([self._event(e) for e in self.events]),
                "director_fold_load": self._si(folds[0].load) if folds else np.nan,
                "director_fold_load_units": unit,
-               "critical_load_units": unit, "critical_location_units": "m"}
+               "critical_load_units": unit, "critical_location_units": "m",
+               "stability_margin_min": self.margin[0] if math.isfinite(self.margin[0]) else np.nan,
+               "stability_margin_load": self._si(self.margin[1]), "stability_margin_load_units": unit,
+               "stability_margin_mode": self.margin[2]}
         cp = self.critical
         if cp is None:
             out.update(critical_load=np.nan, critical_mode=0, instability="none",
