@@ -9,6 +9,7 @@ import json
 from pathlib import Path
 
 import matplotlib
+import matplotlib.patches
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -64,7 +65,9 @@ def voltage_response(datasets: dict, out, responses=("theta", "lambda1"), title=
 def mode_map(ds: xr.Dataset, out, title=""):
     """Mode selection (Figs 14, 16): ramp rate × electrode height, a panel per Lx/Ly;
     each cell coloured by the critical mode from the tangent and labelled with its
-    critical voltage [kV] (blank: no buckling before the run ended)."""
+    critical voltage [kV]. Where no eigenvalue crossed zero (an imperfect
+    bifurcation), the cell shows the mode of the smallest stability margin and its
+    voltage as "~kV", hatched."""
     sns.set_theme(style="white", context="paper")
     ratios = ds["aspect_ratio"].values if "aspect_ratio" in ds.dims else [None]
     rates, heights = ds["rate"].values, ds["electrode_height"].values
@@ -72,14 +75,22 @@ def mode_map(ds: xr.Dataset, out, title=""):
     cmap = matplotlib.colors.ListedColormap(["0.85", "tab:blue", "tab:orange", "tab:green", "tab:red"])
     for ax, ratio in zip(axes[0], ratios):
         sub = ds.sel(aspect_ratio=ratio) if ratio is not None else ds
-        mode = sub["critical_mode"].transpose("electrode_height", "rate").values
-        kv = sub["critical_kV"].transpose("electrode_height", "rate").values
+        grid = lambda v: sub[v].transpose("electrode_height", "rate").values if v in sub else \
+            np.full((len(heights), len(rates)), np.nan)  # noqa: E731
+        mode, kv = grid("critical_mode"), grid("critical_kV")
+        crossed = np.isfinite(kv)
+        mode = np.where(crossed, mode, grid("margin_mode"))
+        kv_shown = np.where(crossed, kv, grid("margin_kV"))
         mesh = ax.pcolormesh(np.arange(len(rates) + 1), np.arange(len(heights) + 1),
-                             np.nan_to_num(mode, nan=0.0), cmap=cmap, vmin=-0.5, vmax=4.5)
+                             np.clip(np.nan_to_num(mode, nan=0.0), 0, 4), cmap=cmap, vmin=-0.5, vmax=4.5)
         for i in range(len(heights)):
             for j in range(len(rates)):
-                if np.isfinite(kv[i, j]):
-                    ax.text(j + 0.5, i + 0.5, f"{kv[i, j]:.2f}", ha="center", va="center", fontsize=8)
+                if not crossed[i, j]:
+                    ax.add_patch(matplotlib.patches.Rectangle((j, i), 1, 1, fill=False, hatch="//",
+                                                              edgecolor="0.4", lw=0))
+                if np.isfinite(kv_shown[i, j]):
+                    ax.text(j + 0.5, i + 0.5, f"{'' if crossed[i, j] else '~'}{kv_shown[i, j]:.2f}",
+                            ha="center", va="center", fontsize=8)
         ax.set_xticks(np.arange(len(rates)) + 0.5, [f"{r:g}" for r in rates])
         ax.set_yticks(np.arange(len(heights)) + 0.5, [f"{h:.2f}" for h in heights])
         ax.set_xlabel(AXIS_LABELS["rate"])

@@ -56,6 +56,10 @@ def run_thresholds(ds: xr.Dataset) -> dict:
         out["critical_kV" if axis == "phi" else "critical_stretch"] = crit / 1e3 if axis == "phi" else crit
         out["critical_mode"] = int(ds.attrs["critical_mode"])
         out["instability"] = str(ds.attrs["instability"])
+        if "stability_margin_load" in ds.attrs:   # closest approach of a stable state (imperfect bifurcation)
+            m = float(ds.attrs["stability_margin_load"])
+            out["margin_kV" if axis == "phi" else "margin_stretch"] = m / 1e3 if axis == "phi" else m
+            out["margin_mode"] = int(ds.attrs["stability_margin_mode"])
     if case == "bending":
         turns = th.direction_changes(x, ds["tip_rotation"].values)
         out["rotation_reversals_kV"] = ";".join(f"{v:.3f}" for v in turns)
