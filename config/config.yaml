@@ -105,3 +105,6 @@ regression:
     critical_stretch: {abs: 1.0e-4}
     critical_mode: exact
     instability: exact                    # buckling, pullin, director-fold or none
+    margin_kV: {abs: 0.15}                # the flat minimum of the lowest eigenvalue: about two steps
+    margin_stretch: {abs: 1.0e-3}
+    margin_mode: exact
