@@ -114,6 +114,6 @@ def test_every_case_file_and_every_configured_run_is_inside_the_bounds():
     for path in files:
         load_case(path)
     runs = list(_configured_runs())
-    assert len(runs) == 19 + 55
+    assert len(runs) == 23 + 79
     for path, overrides in runs:
         load_case(path, overrides)

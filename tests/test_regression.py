@@ -144,17 +144,17 @@ def test_a_threshold_reached_on_one_side_only_fails(spec):
 
 def test_a_new_column_without_tolerance_is_reported_and_compared_exactly(spec):
     ref = _synthetic()
-    only_new = rg.compare(_synthetic(critical_kV=["4.1", "4.2"]), ref, spec)
-    rows = only_new[only_new["threshold"] == "critical_kV"]
+    only_new = rg.compare(_synthetic(onset_new_kV=["4.1", "4.2"]), ref, spec)
+    rows = only_new[only_new["threshold"] == "onset_new_kV"]
     assert len(rows) == 2 and set(rows["status"]) == {"column not in reference"}
-    assert rg.failures(only_new) == ["critical_kV: column not in reference table (2 runs)"]
-    ref = _synthetic(critical_kV=["4.1", "4.2"], instability=["limit point", "bifurcation"])
-    same = rg.compare(_synthetic(critical_kV=["4.1", "4.2"], instability=["limit point", "bifurcation"]), ref, spec)
-    assert same["ok"].all() and rg.undeclared(same) == ["critical_kV", "instability"]
+    assert rg.failures(only_new) == ["onset_new_kV: column not in reference table (2 runs)"]
+    ref = _synthetic(onset_new_kV=["4.1", "4.2"], kind_new=["limit point", "bifurcation"])
+    same = rg.compare(_synthetic(onset_new_kV=["4.1", "4.2"], kind_new=["limit point", "bifurcation"]), ref, spec)
+    assert same["ok"].all() and rg.undeclared(same) == ["onset_new_kV", "kind_new"]
     assert "no tolerance declared" in rg.render(same)
-    moved = _failed(rg.compare(_synthetic(critical_kV=["4.1", "4.2001"],
-                                          instability=["limit point", "limit point"]), ref, spec))
-    assert list(zip(moved["run"], moved["threshold"])) == [("a~2", "critical_kV"), ("a~2", "instability")]
+    moved = _failed(rg.compare(_synthetic(onset_new_kV=["4.1", "4.2001"],
+                                          kind_new=["limit point", "limit point"]), ref, spec))
+    assert list(zip(moved["run"], moved["threshold"])) == [("a~2", "onset_new_kV"), ("a~2", "kind_new")]
 
 
 def test_tolerances_absolute_relative_and_units():

@@ -104,7 +104,7 @@ def _bad(path, value):
     (["ranks"], 0, "config: ranks must lie in [1, 1024] (MPI ranks per simulation), got 0"),
     (["voltage_points"], 10**6, "config: voltage_points must lie in [2, 100000]"),
     (["figures", "fig5_uniaxial", "kind"], "bars",
-     "config: figures.fig5_uniaxial.kind must be one of voltage_response, stress_stretch, got 'bars'"),
+     "config: figures.fig5_uniaxial.kind must be one of voltage_response, stress_stretch, mode_map, eigenvalue_paths, got 'bars'"),
     (["figures", "fig13_buckling", "responses", 1], "thetta",
      "config: figures.fig13_buckling.responses[1] must be one of lambda1, theta,"),
     (["sweeps", "uniaxial", "case"], "uniaxial.txt", "config: sweeps.uniaxial.case must match"),
@@ -131,7 +131,7 @@ def test_the_default_config_alone_plans_the_default_sweep():
     assert r.returncode == 0, r.stderr[-2000:]
     cfg = _default()
     jobs = _jobs(r.stdout)
-    assert jobs["simulate"] == _runs(cfg) == 19
+    assert jobs["simulate"] == _runs(cfg) == 23
     assert jobs["aggregate"] == len(cfg["sweeps"])
 
 
@@ -140,7 +140,7 @@ def test_a_config_file_on_the_command_line_is_the_whole_study():
     r = _snake("-n", "-F", "--configfile", "config/paper.yaml")
     assert r.returncode == 0, r.stderr[-2000:]
     jobs = _jobs(r.stdout)
-    assert jobs["simulate"] == _runs(paper) == 55
+    assert jobs["simulate"] == _runs(paper) == 79
     assert jobs["aggregate"] == len(paper["sweeps"])
     assert jobs["snapshot"] == len(paper["snapshots"])
     assert jobs["figure"] == len(paper["figures"])
