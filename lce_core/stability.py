@@ -174,14 +174,15 @@ class StabilityAnalysis:
         return S, asym
 
     # ------------------------------------------------------------ assess
-    def assess(self, eigen: bool | None = None) -> Assessment:
-        """Unstable count of the current (converged) state; eigenpairs in `eigen` mode."""
+    def assess(self, eigen: bool | None = None, all_negative: bool = False) -> Assessment:
+        """Unstable count of the current (converged) state; eigenpairs in `eigen` mode
+        (the few nearest zero; with `all_negative`, every negative one as well)."""
         eigen = (self.mode == "eigen") if eigen is None else eigen
         S, asym = self.quasi_static_tangent()
         vals = np.full(self.n_eigs, np.nan)
         pairs = []
-        if eigen:
-            nneg, vals, pairs = self._eigen(S)
+        if eigen or all_negative:
+            nneg, vals, pairs = self._eigen(S, all_negative)
         else:
             nneg = self._inertia(S)
         S.destroy()
@@ -197,15 +198,16 @@ class StabilityAnalysis:
         nneg, _, _ = self._ksp.getPC().getFactorMatrix().getInertia()
         return int(nneg)
 
-    def _eigen(self, S):
-        """Lowest eigenpairs of the pencil (S, B) by shift-invert.
+    def _eigen(self, S, all_negative=False):
+        """Eigenpairs of the pencil (S, B) nearest zero, by shift-invert.
 
         The factorisation of S - σB that the spectral transform makes also gives
         the inertia: at σ = 0 the unstable count, so eigen mode factorises once
-        per stable state. A shift-invert solve finds the eigenvalues nearest σ;
-        when the count says there are negative eigenvalues that the solve at
-        σ = 0 did not reach (a mode that lost its stiffness abruptly), σ moves
-        down (-0.01, -0.1, ... in units of μ0/Ly²) until all of them are found.
+        per state. A shift-invert solve finds the eigenvalues nearest σ; with
+        `all_negative` (at a critical point), when the count says there are
+        negative eigenvalues that the solve at σ = 0 did not reach (a mode that
+        lost its stiffness abruptly), σ moves down (-0.01, -0.1, ... in units of
+        μ0/Ly²) until all of them are found.
         """
         if self._eps is None:
             eps = SLEPc.EPS().create(self.comm)
@@ -218,10 +220,10 @@ class StabilityAnalysis:
         eps = self._eps
         eps.setOperators(S, self.B)
         nneg, unstable, pairs = None, 0, []
-        for sigma in (0.0, -1e-2, -1e-1, -1.0, -10.0, -100.0):
+        for sigma in (0.0, -1e-2, -1e-1, -1.0, -10.0, -100.0)[:None if all_negative else 1]:
             eps.setTarget(sigma)
             eps.getST().setShift(sigma)
-            eps.setDimensions(self.n_eigs + unstable, PETSc.DECIDE)
+            eps.setDimensions(self.n_eigs + (unstable if all_negative else 0), PETSc.DECIDE)
             eps.solve()
             if nneg is None:
                 nneg, _, _ = eps.getST().getKSP().getPC().getFactorMatrix().getInertia()
@@ -350,9 +352,9 @@ def locate_critical(solver, stability, stable, unstable, count_stable, rtol=2e-3
     old = []
     if count_stable > 0:
         solver.restore_state(lo)
-        old = [v for _, v in stability.assess(eigen=True).negative()]
+        old = [v for _, v in stability.assess(all_negative=True).negative()]
     solver.restore_state(hi)
-    negative = stability.assess(eigen=True).negative()
+    negative = stability.assess(all_negative=True).negative()
     if not negative:
         raise RuntimeError("stability: no negative eigenpair converged at the critical point")
     overlap = [max((stability.overlap(v, w) for w in old), default=0.0) for _, v in negative]
@@ -448,28 +450,28 @@ class StabilityMonitor:
         self._before = None
 
     def _repeated_fold(self, a: Assessment) -> bool:
-        """In eigen mode, a rise whose new mode is one more director fold is listed at its
-        step without bisection: the director balance folds node after node as the
-        transition sweeps through a layer, and bisecting each would cost a run's worth
-        of re-solves without telling more."""
+        """A rise of the count after the first director fold is listed at its step without
+        bisection when every negative mode that is not one already recorded (B-overlap
+        below 1/2 with each event's mode) is a director fold: the director balance folds
+        node after node as the transition sweeps through a layer, and bisecting each
+        would cost a run's worth of re-solves without telling more."""
         folds = sum(e.instability == "director-fold" for e in self.events)
-        if folds < self.MAX_FOLDS or not a.vectors:
+        if folds < self.MAX_FOLDS:
             return False
-        old = [v for _, v in self._last.negative()]
-        new = a.negative()
-        if not new:
+        known = [e.vector for e in self.events if e.vector is not None]
+        unknown = [(lam, v) for lam, v in self.analysis.assess(all_negative=True).negative()
+                   if max((self.analysis.overlap(v, w) for w in known), default=0.0) < 0.5]
+        infos = [(lam, self.analysis.classify(v)) for lam, v in unknown]
+        if any(info["instability"] != "director-fold" for _, info in infos):
             return False
-        scores = [max((self.analysis.overlap(v, w) for w in old), default=0.0) for _, v in new]
-        lam, vec = new[int(np.argmin(scores))]
-        info = self.analysis.classify(vec)
-        if info["instability"] != "director-fold":
-            return False
-        load = self.solver.setup.load_value(self.solver.t)
-        before = self.solver.setup.load_value(self._before["t"])
-        self.events.append(CriticalPoint(load=load, bracket=(before, load), eigenvalue=float(lam),
-                                         vector=None, **info))
-        self.log(f"  stability: director fold between {self._load_label(before)} and "
-                 f"{self._load_label(load)} (not bisected)")
+        if infos:
+            lam, info = min(infos, key=lambda p: p[0])
+            load = self.solver.setup.load_value(self.solver.t)
+            before = self.solver.setup.load_value(self._before["t"])
+            self.events.append(CriticalPoint(load=load, bracket=(before, load), eigenvalue=float(lam),
+                                             vector=None, **info))
+            self.log(f"  stability: director fold between {self._load_label(before)} and "
+                     f"{self._load_label(load)} (not bisected)")
         return True
 
     def _perturb(self, vec):
