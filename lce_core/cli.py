@@ -38,8 +38,8 @@ def cmd_run(args):
             print(f"lce: invalid case {args.case}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     fields = False if args.no_fields else None
-    code, _ = run_case(case, args.out, write_fields=fields)
-    if args.record_only and (Path(args.out) / "history.nc").exists():
+    code, _ = run_case(case, args.out, write_fields=fields, resume=args.resume)
+    if args.record_only and code != EXIT_BAD_INPUT and (Path(args.out) / "history.nc").exists():
         return 0        # a diverged or failed run is data; its status is in history.nc
     return code
 
@@ -122,6 +122,8 @@ def main(argv=None):
     r.add_argument("--out", required=True, help="output directory")
     r.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a case value")
     r.add_argument("--no-fields", action="store_true", help="skip the ParaView field output (output.fields: false)")
+    r.add_argument("--resume", action="store_true",
+                   help="continue from DIR/checkpoint if there is one (same case, same number of ranks)")
     r.add_argument("--record-only", action="store_true",
                    help="exit 0 whenever a history was written (sweeps: divergence is data)")
     r.set_defaults(func=cmd_run)

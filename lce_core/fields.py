@@ -28,7 +28,8 @@ class FieldWriter:
     eigenvector; it is interpolated on degree 1 and written with the others.
     """
 
-    def __init__(self, solver, out_dir: str | Path, field_format: str = "vtk", extra: dict | None = None):
+    def __init__(self, solver, out_dir: str | Path, field_format: str = "vtk", extra: dict | None = None,
+                 name: str = "fields"):
         if field_format not in FIELD_FORMATS:
             raise ValueError(f"field_format must be one of {', '.join(FIELD_FORMATS)}, got {field_format!r}")
         msh = solver.msh
@@ -49,10 +50,10 @@ class FieldWriter:
         out = Path(out_dir)
         self._writers = []                    # (write(t), close()) per format
         if field_format in ("vtx", "both"):
-            vtx = io.VTXWriter(msh.comm, str(out / "fields.bp"), functions, engine="BP4")
+            vtx = io.VTXWriter(msh.comm, str(out / f"{name}.bp"), functions, engine="BP4")
             self._writers.append((vtx.write, vtx.close))
         if field_format in ("vtk", "both"):
-            vtk = io.VTKFile(msh.comm, str(out / "fields.pvd"), "w")
+            vtk = io.VTKFile(msh.comm, str(out / f"{name}.pvd"), "w")
             self._writers.append((lambda t: vtk.write_function(functions, t), vtk.close))
         self._last_t = None
         self.snapshots = [] if msh.comm.size == 1 else None   # matplotlib panels (serial runs)

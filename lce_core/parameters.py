@@ -92,6 +92,10 @@ OUTPUT_FIELDS = {
     "field_format": ("", "vtk: fields.pvd, any ParaView; vtx: fields.bp, ParaView with ADIOS2", str, ("vtk", "vtx", "both")),
     "field_every": ("1", "write fields every N steps", int, 1),
     "midline_points": ("1", "sample points of the mid-line deflection", int, 2),
+    "checkpoint_every": ("1", "write a checkpoint (DIR/checkpoint) every N accepted steps; 0: by time only",
+                         int, 0),
+    "checkpoint_seconds": ("s", "also write one once this much wall time has passed since the last; 0: by steps only",
+                           float, 0.0),
 }
 SECTIONS = {"material": MATERIAL_FIELDS, "geometry": GEOMETRY_FIELDS,
             "loading": LOADING_FIELDS, "numerics": NUMERICS_FIELDS, "output": OUTPUT_FIELDS}
@@ -101,7 +105,8 @@ _NUMERICS = {"u_degree": 2, "quadrature_degree": 4, "inertia": True, "newmark_ga
              "newton_max_it": 12, "max_cuts": 8, "grow_after": 3,
              "collapse_jacobian": 0.1, "jit_opt": "-O1", "stability": "inertia",
              "stability_eigenvalues": 4, "critical_rtol": 2e-3, "branch_switching": False, "branch_switch_amplitude": 1e-3}
-_OUTPUT = {"fields": True, "field_format": "vtk", "field_every": 10, "midline_points": 101}
+_OUTPUT = {"fields": True, "field_format": "vtk", "field_every": 10, "midline_points": 101,
+           "checkpoint_every": 20, "checkpoint_seconds": 300.0}
 
 _MU0 = 0.7e6
 _TABLE1 = {"mu0": _MU0, "bulk_ratio": 1000.0, "k1": 0.44e6, "k2": 0.1, "r": 1.5,
@@ -217,6 +222,8 @@ UPPER_BOUNDS = {
     "numerics.critical_rtol": (0.1, "a coarser critical load is no better than the load steps"),
     "numerics.branch_switch_amplitude": (0.5, "the mode is added as a small perturbation of the state"),
     "output.field_every": _STEPS,
+    "output.checkpoint_every": _STEPS,
+    "output.checkpoint_seconds": (86400.0, "a day: a longer interval risks the job's time limit"),
     "output.midline_points": (10_000, "more than the nodes along x of the finest mesh (nx <= 1000, degree <= 4)"),
 }
 

@@ -15,6 +15,7 @@ import numpy as np
 
 from mpi4py import MPI
 
+from . import checkpoint
 from .fields import FieldWriter
 from .output import history_dataset, write_history
 from .solver import LCESolver
@@ -26,9 +27,9 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_COLLAPSED = 0, 1, 2, 3
 class Logger:
     """Prints on rank 0 and appends to DIR/run.log."""
 
-    def __init__(self, comm, path: Path | None):
+    def __init__(self, comm, path: Path | None, append=False):
         self.comm = comm
-        self.file = open(path, "w") if (path and comm.rank == 0) else None
+        self.file = open(path, "a" if append else "w") if (path and comm.rank == 0) else None
 
     def __call__(self, msg: str):
         if self.comm.rank == 0:
@@ -48,13 +49,18 @@ def _load_label(solver, value):
     return f"λ = {value:.4f}"
 
 
-def run_case(case, out_dir: str | Path, comm=MPI.COMM_WORLD, write_fields=None, flush_every=20) -> tuple[int, str]:
-    """Run `case`, writing DIR/history.nc, DIR/run.log and the fields; returns (exit code, status)."""
+def run_case(case, out_dir: str | Path, comm=MPI.COMM_WORLD, write_fields=None, flush_every=20,
+             resume=False) -> tuple[int, str]:
+    """Run `case`, writing DIR/history.nc, DIR/run.log and the fields; returns (exit code, status).
+
+    With `resume`, a run that finds DIR/checkpoint continues from it (see
+    `lce_core.checkpoint`); without one it starts from the beginning.
+    """
     out = Path(out_dir)
     if comm.rank == 0:
         out.mkdir(parents=True, exist_ok=True)
     comm.barrier()
-    log = Logger(comm, out / "run.log")
+    log = Logger(comm, out / "run.log", append=resume)
     wall0 = time.perf_counter()
     log(f"case {case.case} ({case.preset}) from {case.source or '<dict>'} on {comm.size} rank(s)")
     try:
@@ -69,13 +75,24 @@ def run_case(case, out_dir: str | Path, comm=MPI.COMM_WORLD, write_fields=None, 
     log(f"setup {solver.setup_time:.1f} s (forms compiled/loaded in {solver.compile_time:.1f} s), "
         f"{solver.W.dofmap.index_map.size_global * solver.W.dofmap.index_map_bs} dofs, "
         f"{len(solver.c.branches)} Maxwell branches")
+    try:
+        saved = checkpoint.read(out, comm, case) if resume else None
+    except checkpoint.CheckpointError as exc:   # leave the checkpoint and the history as they are
+        log(f"cannot resume: {exc}")
+        log.close()
+        return EXIT_BAD_INPUT, f"cannot resume: {exc}"
     num = case.numerics
     fields = None
     if (case.output["fields"] if write_fields is None else write_fields):
         # the critical eigenvector is written with the fields once it is known (zero before)
         mode = {} if num["stability"] == "off" else mode_functions(solver)
-        fields = FieldWriter(solver, out, case.output["field_format"], extra=mode)
-        fields.write(0.0)
+        # a resumed run writes its fields as a series of their own, after the first one's
+        name = f"fields-from-step{saved['loop']['step']}" if saved else "fields"
+        fields = FieldWriter(solver, out, case.output["field_format"], extra=mode, name=name)
+        if not saved:
+            fields.write(0.0)
+        elif saved["snapshots"] is not None and fields.snapshots is not None:
+            fields.snapshots = saved["snapshots"]      # figure panels keep the steps before the kill
     T = case.duration
     dt_nom = T / case.loading["steps"]
     dt_min = dt_nom / 2.0 ** num["max_cuts"]     # the step never shrinks below this
@@ -95,12 +112,34 @@ def run_case(case, out_dir: str | Path, comm=MPI.COMM_WORLD, write_fields=None, 
             ds = history_dataset(records, case, st, extra_meta=meta, variables=variables, profiles=profiles)
             write_history(out / "history.nc", ds)
 
+    def save_checkpoint():
+        payload = {"solver": solver.save_state(), "setup": solver.setup.checkpoint_state(),
+                   "loop": {"step": step, "dt": dt, "easy": easy, "elapsed": time.perf_counter() - wall0},
+                   "records": records, "stability": stability.checkpoint_state() if stability else None,
+                   "snapshots": fields.snapshots if fields else None}
+        checkpoint.write(out, comm, payload, step, solver.t, case)
+
+    out_ = case.output
+    last_checkpoint = time.perf_counter()
+    ended = True
     try:
         if num["stability"] != "off":
             stability = StabilityMonitor(solver, num, dt_nom, log)
             variables.update(stability.history_variables())
             profiles.update(stability.history_profiles())
-        records.append(_record(solver, 0, 0, 0.0, wall0, stability))
+        if saved:
+            solver.restore_state(saved["solver"])
+            solver.setup.restore_checkpoint(saved["setup"])
+            step, dt, easy = saved["loop"]["step"], saved["loop"]["dt"], saved["loop"]["easy"]
+            wall0 = time.perf_counter() - saved["loop"]["elapsed"]
+            records = saved["records"]
+            if stability:
+                stability.restore_checkpoint(saved["stability"])
+                if fields and stability.critical is not None:
+                    fill_mode_functions(solver, stability.critical.vector, mode)
+            log(f"resumed from the checkpoint of step {step} (t = {solver.t:.6g} s)")
+        else:
+            records.append(_record(solver, 0, 0, 0.0, wall0, stability))
         while solver.t < T * (1.0 - 1e-12):
             dt_try = min(dt, T - solver.t)
             cuts = 0
@@ -139,6 +178,11 @@ def run_case(case, out_dir: str | Path, comm=MPI.COMM_WORLD, write_fields=None, 
                 fields.write(solver.t)
             if step % flush_every == 0:
                 flush("running")
+            due = (out_["checkpoint_every"] and step % out_["checkpoint_every"] == 0) or \
+                (out_["checkpoint_seconds"] and time.perf_counter() - last_checkpoint > out_["checkpoint_seconds"])
+            if comm.bcast(bool(due), root=0):      # rank 0's clock decides for all
+                save_checkpoint()
+                last_checkpoint = time.perf_counter()
     except _Diverged as exc:
         status, code = str(exc), EXIT_DIVERGED
         log(f"run ended: {status}")
@@ -147,6 +191,7 @@ def run_case(case, out_dir: str | Path, comm=MPI.COMM_WORLD, write_fields=None, 
         log(f"run ended: {status}")
     except Exception as exc:  # noqa: BLE001 - any failure is recorded, history kept
         status, code = f"failed: {type(exc).__name__}: {exc}", EXIT_FAILED
+        ended = False             # e.g. out of memory: the checkpoint lets it resume once fixed
         log(f"run ended: {status}")
         if comm.size > 1:
             # An error on one rank would leave the others waiting in a collective;
@@ -159,6 +204,8 @@ def run_case(case, out_dir: str | Path, comm=MPI.COMM_WORLD, write_fields=None, 
             fields.close()
             fields.write_snapshots(out / "snapshots.nc")
         flush(status)
+        if ended:
+            checkpoint.remove(out, comm)              # the run has ended: nothing to resume
         log(f"{status}; {step} steps in {time.perf_counter() - wall0:.1f} s wall; history in {out / 'history.nc'}")
         log.close()
     return code, status

@@ -584,6 +584,31 @@ class StabilityMonitor:
                    critical_mode_coefficients=[float(c) for c in cp.mode_coefficients])
         return out
 
+    # ------------------------------------------------------------ checkpoint
+    def checkpoint_state(self) -> dict:
+        """Picklable state (this rank's part of the eigenvectors as arrays)."""
+        def arr(v):
+            return None if v is None else v.getArray(readonly=True).copy()
+        events = [{f: getattr(e, f) for f in CriticalPoint.__dataclass_fields__} | {"vector": arr(e.vector)}
+                  for e in self.events]
+        last = self._last
+        return {"events": events, "margin": self.margin, "switched": self.switched, "time": self.time,
+                "bisection_time": self.bisection_time,
+                "last": (last.unstable_count, last.eigenvalues.copy(), last.asymmetry)}
+
+    def restore_checkpoint(self, state: dict):
+        def vec(a):
+            if a is None:
+                return None
+            v = self.analysis.A.createVecRight()
+            v.getArray()[:] = a
+            return v
+        self.events = [CriticalPoint(**(e | {"vector": vec(e["vector"])})) for e in state["events"]]
+        self.margin, self.switched = state["margin"], state["switched"]
+        self.time, self.bisection_time = state["time"], state["bisection_time"]
+        count, values, asym = state["last"]
+        self._last = Assessment(count, values, asym)
+
     def destroy(self):
         self.analysis.destroy()
 

@@ -80,6 +80,14 @@ class Setup:
         """Units and long names of `extra_history` scalars: name → (units, long_name)."""
         return {}
 
+    def checkpoint_state(self) -> dict:
+        """State a case keeps between steps (e.g. for unwrapping angles), for checkpoints."""
+        return {}
+
+    def restore_checkpoint(self, state: dict):
+        for k, v in state.items():
+            setattr(self, k, v)
+
     def mode_profile(self, solver, w):
         """(x, u_y) along the case's mid-line for a mode shape `w` on the mixed space, from
         which a global mode's clamped-clamped mode number is read; None where the case

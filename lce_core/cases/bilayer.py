@@ -84,6 +84,9 @@ class Bending(Bilayer):
         out["tip_ux"], out["tip_uy"] = (u[1] * self.case.Ly).tolist()
         return out
 
+    def checkpoint_state(self):
+        return {"_last_rotation": getattr(self, "_last_rotation", 0.0)}
+
     def history_variables(self):
         v = super().history_variables()
         v.update(tip_rotation=("deg", "rotation of the free end section, counter-clockwise positive"),

@@ -1,5 +1,6 @@
 # One dolfinx simulation per run. A diverged or failed run still ends the job
 # successfully with its partial history and status (`--record-only`): it is data.
+# A job killed part-way resumes from its checkpoint when it runs again (`--resume`).
 
 
 rule simulate:
@@ -23,4 +24,4 @@ rule simulate:
         "simulate {wildcards.sweep}/{wildcards.run} on {resources.tasks} rank(s)"
     shell:
         "OMP_NUM_THREADS=1 {resources.mpi} -n {resources.tasks} {LCE} run {params.case} "
-        "--out {params.outdir} {params.sets} --record-only > {log} 2>&1"
+        "--out {params.outdir} {params.sets} --record-only --resume > {log} 2>&1"
