@@ -8,9 +8,13 @@ title: Clamped-clamped bilayer buckling, Lx/Ly = 10, y_e = Ly/2
 material:
   r: 1.5
   theta0: 5.0
-  # Director rotational viscosity γ1 (beyond the paper, which has none): lets θ
-  # pass folds of the pointwise balance h(θ) = 0 in finite time. Set 0.0 to
-  # reproduce the published scripts, which stop near 5.4 kV.
+  # Director rotational viscosity γ1 (beyond the paper, which has none). The
+  # spectrum does not depend on it (critical load 3923 V against 3915 V with
+  # γ1 = 0 for the mode case): it is left out of the stability tangent. It is
+  # what lets a step leave an equilibrium that has become unstable (a viscous
+  # step grows an unstable θ-coupled mode; with γ1 = 0 and the negligible
+  # published inertia, Newton stays on the unstable path). 0.0 reproduces the
+  # published scripts' equations.
   rotational_viscosity: 1000.0
 geometry:
   aspect_ratio: 10
@@ -24,3 +28,5 @@ loading:
 numerics:
   inertia: true
   max_cuts: 12
+  # follow the mode that the tangent finds unstable first (see README, Stability)
+  branch_switching: true
