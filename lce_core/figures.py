@@ -20,7 +20,7 @@ from matplotlib.collections import PolyCollection  # noqa: E402
 
 LABELS = {"lambda1": r"$\lambda_1$", "theta": r"$\theta$ [deg]", "principal_stretch": r"largest principal stretch",
           "tip_rotation": "tip rotation [deg]", "midline_amplitude": r"max $|u_y|$ on mid-line [m]"}
-AXIS_LABELS = {"theta0": r"$\theta_0$ [deg]", "r": "r", "rate": r"$\dot{\tilde\phi}$ [1/s]",
+AXIS_LABELS = {"theta0": r"$\theta_0$ [deg]", "r": "r", "rate": "ramp rate [1/s]",
                "strain_rate": r"$\dot\lambda$ [1/s]", "electrode_height": r"$y_e/L_y$",
                "aspect_ratio": r"$L_x/L_y$"}
 
@@ -71,7 +71,8 @@ def mode_map(ds: xr.Dataset, out, title=""):
     sns.set_theme(style="white", context="paper")
     ratios = ds["aspect_ratio"].values if "aspect_ratio" in ds.dims else [None]
     rates, heights = ds["rate"].values, ds["electrode_height"].values
-    fig, axes = plt.subplots(1, len(ratios), figsize=(3.4 * len(ratios) + 0.8, 3.0), squeeze=False)
+    fig, axes = plt.subplots(1, len(ratios), figsize=(3.6 * len(ratios) + 1.6, 3.2), squeeze=False,
+                             layout="constrained")
     cmap = matplotlib.colors.ListedColormap(["0.85", "tab:blue", "tab:orange", "tab:green", "tab:red"])
     for ax, ratio in zip(axes[0], ratios):
         sub = ds.sel(aspect_ratio=ratio) if ratio is not None else ds
@@ -93,13 +94,13 @@ def mode_map(ds: xr.Dataset, out, title=""):
                             ha="center", va="center", fontsize=8)
         ax.set_xticks(np.arange(len(rates)) + 0.5, [f"{r:g}" for r in rates])
         ax.set_yticks(np.arange(len(heights)) + 0.5, [f"{h:.2f}" for h in heights])
-        ax.set_xlabel(AXIS_LABELS["rate"])
+        ax.set_xlabel("ramp rate [1/s]")
         ax.set_ylabel(AXIS_LABELS["electrode_height"])
         ax.set_title(rf"$L_x/L_y$ = {ratio:g}" if ratio is not None else "", fontsize=9)
     cb = fig.colorbar(mesh, ax=axes[0].tolist(), ticks=range(5))
     cb.set_label("critical mode (0: none)")
     if title:
-        fig.suptitle(title, fontsize=10)
+        fig.suptitle(title, fontsize=9)
     _save(fig, out)
 
 
@@ -114,14 +115,16 @@ def eigenvalue_paths(datasets: dict, out, title=""):
         for k in range(ev.shape[1]):
             ax.plot(kv, ev[:, k], lw=1.0, label=f"{k + 1}")
         ax.axhline(0.0, color="k", lw=0.6)
-        crit = ds["critical_kV"].values.ravel()[i] if "critical_kV" in ds else np.nan
+        axes_names = json.loads(ds.attrs["axes"])
+        at = {a: ds[f"run_{a}"].values[i] for a in axes_names}      # this run's cell of the sweep
+        crit = float(ds["critical_kV"].sel(at)) if "critical_kV" in ds else np.nan
         if np.isfinite(crit):
-            mode = int(ds["critical_mode"].values.ravel()[i])
+            mode = int(ds["critical_mode"].sel(at))
             ax.axvline(crit, color="tab:red", ls="--", lw=0.8)
             ax.annotate(f"mode {mode}, {crit:.2f} kV", (crit, 0.0), fontsize=7, rotation=90,
                         va="bottom", ha="right")
         ax.set_xlabel(r"$\phi$ [kV]")
-        ax.set_title(f"{name}: {ds['run'].values[i]}", fontsize=9)
+        ax.set_title(f"{name}\n{ds['run'].values[i].replace('__', ', ')}", fontsize=8)
     axes[0, 0].set_ylabel(r"eigenvalue [$\mu_0/L_y^2$]")
     axes[0, -1].legend(title="eigenvalue", fontsize=7, title_fontsize=8)
     if title:
