@@ -41,11 +41,11 @@ class FieldWriter:
         self.theta = fem.Function(S, name="theta")
         self.phi = fem.Function(S, name="phi")
         self.extra = []
-        for name, f in (extra or {}).items():
+        for label, f in (extra or {}).items():
             shape = f.ufl_shape
             if shape not in ((), (2,)):
-                raise ValueError(f"extra field {name!r} must be scalar or a 2-vector, has shape {shape}")
-            self.extra.append((fem.Function(S if shape == () else V, name=name), f))
+                raise ValueError(f"extra field {label!r} must be scalar or a 2-vector, has shape {shape}")
+            self.extra.append((fem.Function(S if shape == () else V, name=label), f))
         functions = [self.u, self.n, self.theta, self.phi] + [g for g, _ in self.extra]
         out = Path(out_dir)
         self._writers = []                    # (write(t), close()) per format

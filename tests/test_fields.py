@@ -26,6 +26,8 @@ CANONICAL = ROOT / "config" / "cases" / "freedericksz-published.yaml"
 # 10×4 quads, fields at steps 0, 2, 4, 6 (the final write at step 6 is the same time)
 SMALL = {"loading.steps": 6, "loading.phi_max": 3000.0, "output.field_every": 2, "output.field_format": "both"}
 FIELDS = {"displacement": 3, "director": 3, "theta": 1, "phi": 1}   # VTK pads 2-vectors to 3 components
+# with the stability analysis on (every case's default), the critical eigenvector, zero until found
+MODE_FIELDS = {"critical_mode_u": 3, "critical_mode_theta": 1}
 
 
 def _history(d):
@@ -63,8 +65,8 @@ def check_series(series, hist, case, every, ranks):
     n_points = (g["nx"] + 1) * (g["ny"] + 1)
     for k, (t, pieces, X, a) in enumerate(series):
         assert pieces == ranks
-        assert set(a) == set(FIELDS)
-        for name, ncomp in FIELDS.items():
+        assert set(a) == set(FIELDS) | set(MODE_FIELDS)
+        for name, ncomp in (FIELDS | MODE_FIELDS).items():
             assert a[name].shape == ((n_points, ncomp) if ncomp > 1 else (n_points,)), name
         assert len(np.unique(X.round(12), axis=0)) == n_points                    # no point twice
         assert X[:, 0].max() == pytest.approx(Lx) and X[:, 1].max() == pytest.approx(Ly)   # metres
