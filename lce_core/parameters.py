@@ -245,6 +245,8 @@ def _check_value(section: str, name: str, value, spec):
             raise ParameterError(f"{where} must be true or false ({desc}), got {value!r}")
         return value
     if kind is str:
+        if isinstance(value, bool) and ("off" if not value else "on") in bound:
+            value = "off" if not value else "on"      # YAML 1.1 reads a bare off/on as a boolean
         if value not in bound:
             raise ParameterError(f"{where} must be one of {', '.join(bound)} ({desc}), got {value!r}")
         return value

@@ -117,3 +117,13 @@ def test_every_case_file_and_every_configured_run_is_inside_the_bounds():
     assert len(runs) == 23 + 79
     for path, overrides in runs:
         load_case(path, overrides)
+
+
+def test_a_bare_off_in_yaml_is_the_choice_off(tmp_path):
+    """YAML 1.1 reads `stability: off` as false; the choice field still means "off"."""
+    f = tmp_path / "c.yaml"
+    f.write_text("case: buckling\nnumerics:\n  stability: off\n")
+    assert load_case(f).numerics["stability"] == "off"
+    assert load_case(f, {"numerics.stability": False}).numerics["stability"] == "off"
+    with pytest.raises(ParameterError, match="numerics.stability must be one of off, inertia, eigen"):
+        load_case(f, {"numerics.stability": True})
