@@ -65,10 +65,11 @@ def run(case: str, cache: Path, ranks: int, out: Path, sets=()):
 def _stability_time(out: Path):
     """Time spent in stability assessments and bisections [s], from the history's attributes."""
     import h5py
+    import numpy as np
     try:
         with h5py.File(out / "history.nc", "r") as f:
-            return round(float(f.attrs.get("stability_time_s", 0.0))
-                         + float(f.attrs.get("stability_bisection_time_s", 0.0)), 1)
+            return round(sum(float(np.ravel(f.attrs.get(k, 0.0))[0])
+                             for k in ("stability_time_s", "stability_bisection_time_s")), 1)
     except OSError:
         return None
 

@@ -102,6 +102,7 @@ class StabilityAnalysis:
         self.expected_negatives = self._saddle_negatives()
         self._ksp = None
         self._eps = None
+        self._S = self._T = None
 
     # ------------------------------------------------------------ set-up
     def _mass_matrix(self):
@@ -161,14 +162,19 @@ class StabilityAnalysis:
         finally:
             for k, v in saved.items():
                 getattr(c, k).value = v
-        S = self.A.copy()
-        S.transpose()                             # Aᵀ
-        S.axpy(1.0, self.A)                       # A + Aᵀ
-        skew = S.copy()
-        skew.axpy(-2.0, self.A)                   # Aᵀ - A
+        # One matrix object for every state, with the (structurally symmetric) pattern
+        # of the form: the factorisations reuse their symbolic analysis.
+        if self._S is None:
+            self._T = self.A.transpose(PETSc.Mat())
+            self._S = self.A.copy()
+        else:
+            self.A.transpose(self._T)
+            self.A.copy(self._S, PETSc.Mat.Structure.SAME_NONZERO_PATTERN)
+        S, T = self._S, self._T
+        S.axpy(1.0, T, PETSc.Mat.Structure.SAME_NONZERO_PATTERN)        # A + Aᵀ
         total = S.norm(PETSc.NormType.FROBENIUS)
-        asym = skew.norm(PETSc.NormType.FROBENIUS) / total if total > 0 else 0.0
-        skew.destroy()
+        T.axpy(-1.0, self.A, PETSc.Mat.Structure.SAME_NONZERO_PATTERN)  # Aᵀ - A
+        asym = T.norm(PETSc.NormType.FROBENIUS) / total if total > 0 else 0.0
         S.scale(0.5)
         S.setOption(PETSc.Mat.Option.SYMMETRIC, True)
         return S, asym
@@ -185,7 +191,6 @@ class StabilityAnalysis:
             nneg, vals, pairs = self._eigen(S, all_negative)
         else:
             nneg = self._inertia(S)
-        S.destroy()
         return Assessment(nneg - self.expected_negatives, vals, asym,
                           [v for _, v in pairs], [lam for lam, _ in pairs])
 
@@ -213,7 +218,7 @@ class StabilityAnalysis:
             eps = SLEPc.EPS().create(self.comm)
             eps.setProblemType(SLEPc.EPS.ProblemType.GHEP)   # B is only semi-definite: purified
             eps.setWhichEigenpairs(SLEPc.EPS.Which.TARGET_REAL)
-            eps.setTolerances(1e-9, 500)
+            eps.setTolerances(1e-8, 500)
             eps.getST().setType(SLEPc.ST.Type.SINVERT)
             self._cholesky(eps.getST().getKSP(), "lce_eigen_")
             self._eps = eps
@@ -310,7 +315,7 @@ class StabilityAnalysis:
                 "mode_coefficients": np.asarray(coef)}
 
     def destroy(self):
-        for obj in (self._ksp, self._eps, self.A, self.B):
+        for obj in (self._ksp, self._eps, self.A, self.B, self._S, self._T):
             if obj is not None:
                 obj.destroy()
 
