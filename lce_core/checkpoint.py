@@ -12,7 +12,6 @@ place when a job fails, and the run removes it once it has ended.
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import pickle
 import shutil
@@ -23,12 +22,6 @@ NAME, PART = "checkpoint", "checkpoint.part"
 
 class CheckpointError(RuntimeError):
     """A checkpoint exists but cannot continue this run."""
-
-
-def case_digest(case) -> str:
-    """Digest of every parameter except those that only say how often to checkpoint."""
-    flat = {k: v for k, v in case.flat().items() if not k.startswith("output.checkpoint")}
-    return hashlib.sha256(json.dumps(flat, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
 def write(out_dir, comm, payload: dict, step: int, t: float, case):
@@ -45,7 +38,7 @@ def write(out_dir, comm, payload: dict, step: int, t: float, case):
     comm.barrier()
     if comm.rank == 0:
         (part / "manifest.json").write_text(json.dumps(
-            {"ranks": comm.size, "step": step, "time_s": t, "case_digest": case_digest(case)}))
+            {"ranks": comm.size, "step": step, "time_s": t, "case_digest": case.digest()}))
         old = out / (NAME + ".old")
         shutil.rmtree(old, ignore_errors=True)
         if final.exists():
@@ -65,7 +58,7 @@ def read(out_dir, comm, case) -> dict | None:
     if meta["ranks"] != comm.size:
         raise CheckpointError(f"{final} was written on {meta['ranks']} rank(s); resume on the same "
                               f"number (this run has {comm.size}) or remove it to start over")
-    if meta["case_digest"] != case_digest(case):
+    if meta["case_digest"] != case.digest():
         raise CheckpointError(f"{final} belongs to a different case (parameters changed); "
                               "remove it to start over")
     with open(final / f"rank{comm.rank}.pkl", "rb") as f:

@@ -350,6 +350,14 @@ class Case:
             return self.loading["shortening"] / self.loading["strain_rate"]
         return (self.loading["stretch_max"] - 1.0) / self.loading["strain_rate"]
 
+    def digest(self) -> str:
+        """Content hash of every parameter but the checkpoint cadence: two runs with the
+        same digest compute the same history."""
+        import hashlib
+        import json
+        flat = {k: v for k, v in self.flat().items() if not k.startswith("output.checkpoint")}
+        return hashlib.sha256(json.dumps(flat, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
     def flat(self) -> dict:
         """Every parameter as `section.name` -> value, for provenance attributes."""
         out = {"case": self.case, "preset": self.preset}

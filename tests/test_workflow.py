@@ -131,7 +131,8 @@ def test_the_default_config_alone_plans_the_default_sweep():
     assert r.returncode == 0, r.stderr[-2000:]
     cfg = _default()
     jobs = _jobs(r.stdout)
-    assert jobs["simulate"] == _runs(cfg) == 23
+    # θ0 = 5° of one Fréedericksz sweep is r = 1.5 and rate 1 of the others: computed once
+    assert _runs(cfg) == 23 and jobs["simulate"] == 21
     assert jobs["aggregate"] == len(cfg["sweeps"])
 
 
@@ -140,7 +141,7 @@ def test_a_config_file_on_the_command_line_is_the_whole_study():
     r = _snake("-n", "-F", "--configfile", "config/paper.yaml")
     assert r.returncode == 0, r.stderr[-2000:]
     jobs = _jobs(r.stdout)
-    assert jobs["simulate"] == _runs(paper) == 79
+    assert _runs(paper) == 79 and jobs["simulate"] == 69       # ten runs are shared by two sweeps
     assert jobs["aggregate"] == len(paper["sweeps"])
     assert jobs["snapshot"] == len(paper["snapshots"])
     assert jobs["figure"] == len(paper["figures"])
@@ -151,6 +152,19 @@ def test_a_config_file_on_the_command_line_is_the_whole_study():
 def _one_sweep(tmp_path, sweep):
     return {"results": str(tmp_path / "results"), "ranks": 1, "voltage_points": 11,
             "sweeps": {"mine": sweep}, "figures": {}}
+
+
+def test_two_sweeps_that_share_a_run_compute_it_once(tmp_path):
+    case = "config/cases/freedericksz-published.yaml"
+    cfg = _one_sweep(tmp_path, {"case": case, "grid": {"material.r": [1.5, 2.0]}})
+    cfg["sweeps"]["angles"] = {"case": case, "grid": {"material.theta0": [5.0, 30.0]}}   # θ0 = 5°: r = 1.5
+    cfg["sweeps"]["other"] = {"case": case, "set": {"loading.steps": 50}, "grid": {"material.r": [1.5]}}
+    r = _dry(tmp_path, cfg)
+    assert r.returncode == 0, r.stderr[-2000:]
+    jobs = _jobs(r.stdout)
+    assert jobs["simulate"] == 4 and jobs["aggregate"] == 3     # 5 runs, one of them shared
+    # the first sweep in the config computes it, the other reads its history
+    assert ("runs/angles/theta0~5/" in r.stdout) != ("runs/mine/r~1.5/" in r.stdout)
 
 
 def test_a_user_config_with_one_sweep_plans_exactly_that_sweep(tmp_path):

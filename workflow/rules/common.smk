@@ -33,14 +33,21 @@ RUNS = run_table(config)
 
 
 def _check_runs():
-    """Resolve every run's case now: a bad key or value stops the workflow before any job."""
+    """Resolve every run's case now: a bad key or value stops the workflow before any job.
+
+    Returns, per (sweep, run), the (sweep, run) that computes it: the first run
+    in the config with the same resolved case (`Case.digest`), so a run that
+    several sweeps share is simulated once and read by each.
+    """
+    first, source = {}, {}
     for sweep, runs in RUNS.items():
         case_file = SWEEPS[sweep]["case"]
         for rid, run in runs.items():
             try:
-                load_case(case_file, run["overrides"])
+                digest = load_case(case_file, run["overrides"]).digest()
             except ParameterError as exc:
                 raise WorkflowError(f"config sweeps.{sweep} (run {rid}): {exc}") from None
+            source[(sweep, rid)] = first.setdefault(digest, (sweep, rid))
     for name, fig in config["figures"].items():
         for sw in fig["sweeps"]:
             if sw not in SWEEPS:
@@ -49,9 +56,10 @@ def _check_runs():
     for name, snap in config.get("snapshots", {}).items():
         if snap["sweep"] not in RUNS or snap["run"] not in RUNS[snap["sweep"]]:
             raise WorkflowError(f"config snapshots.{name}: no run {snap['run']!r} in sweep {snap['sweep']!r}")
+    return source
 
 
-_check_runs()
+SOURCE = _check_runs()
 
 
 wildcard_constraints:
@@ -60,5 +68,11 @@ wildcard_constraints:
     figure="[^/]+",
 
 
+def history(sweep, rid):
+    """The history of a run, in the directory of the run that computes it (see SOURCE)."""
+    s, r = SOURCE[(sweep, rid)]
+    return f"{RES}/runs/{s}/{r}/history.nc"
+
+
 def histories(sweep):
-    return [f"{RES}/runs/{sweep}/{rid}/history.nc" for rid in RUNS[sweep]]
+    return [history(sweep, rid) for rid in RUNS[sweep]]

@@ -23,7 +23,7 @@ rule figure:
 
 rule snapshot:
     input:
-        lambda w: f"{RES}/runs/{config['snapshots'][w.snap]['sweep']}/{config['snapshots'][w.snap]['run']}/history.nc",
+        lambda w: history(config["snapshots"][w.snap]["sweep"], config["snapshots"][w.snap]["run"]),
     output:
         png=report(f"{RES}/figures/{{snap}}.png", category="Snapshots", caption="../report/figure.rst"),
         pdf=f"{RES}/figures/{{snap}}.pdf",
