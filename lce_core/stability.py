@@ -90,12 +90,13 @@ class CriticalPoint:
 class StabilityAnalysis:
     """Inertia count and lowest eigenpairs of the quasi-static tangent of a solver's state."""
 
-    def __init__(self, solver, mode: str, n_eigs: int = 4):
+    def __init__(self, solver, mode: str, n_eigs: int = 4, dt: float | None = None):
         if mode not in MODES[1:]:
             raise ValueError(f"stability mode must be one of {', '.join(MODES[1:])}, got {mode!r}")
         self.solver = solver
         self.mode = mode
         self.n_eigs = n_eigs
+        self.dt = dt            # step over which the branches are condensed (None: the last step's)
         self.comm = solver.comm
         self.A = fem_petsc.create_matrix(solver.J_form)
         self.B = self._mass_matrix()
@@ -148,9 +149,22 @@ class StabilityAnalysis:
 
     # ------------------------------------------------------------ tangent
     def quasi_static_tangent(self):
-        """Symmetric part of the consistent tangent without inertia and viscous regularisation."""
+        """Symmetric part of the consistent tangent without inertia and viscous regularisation.
+
+        The branches are condensed over one step of `dt` from the current
+        (committed) state: the tangent of the next load increment. A fixed
+        `dt` (the run's nominal step) makes every assessment of a run, the
+        bisection's short sub-steps included, ask the same question; the
+        branches' relaxation over Δt is what softens the tangent at slow ramps.
+        """
         s = self.solver
-        s.viscous.assemble_tangent()              # condensed branches at the converged state
+        if self.dt is not None and s.viscous.nb:
+            self._restore_branches = s.viscous.save_state()
+            s.viscous.update(self.dt)                 # from Fv_n = the committed state, same F
+            s.viscous.assemble_tangent()
+        else:
+            s.viscous.assemble_tangent()              # condensed at the last step's Δt
+            self._restore_branches = None
         c = s.c
         saved = {k: float(getattr(c, k).value) for k in ("rho", "eta0", "gamma_rot")}
         try:
@@ -177,6 +191,8 @@ class StabilityAnalysis:
         asym = T.norm(PETSc.NormType.FROBENIUS) / total if total > 0 else 0.0
         S.scale(0.5)
         S.setOption(PETSc.Mat.Option.SYMMETRIC, True)
+        if self._restore_branches is not None:        # the state itself is unchanged
+            s.viscous.restore_state(self._restore_branches)
         return S, asym
 
     # ------------------------------------------------------------ assess
@@ -392,7 +408,7 @@ class StabilityMonitor:
         solver.dt.value = dt
         solver.update_constitutive()
         self.log = log
-        self.analysis = StabilityAnalysis(solver, numerics["stability"], numerics["stability_eigenvalues"])
+        self.analysis = StabilityAnalysis(solver, numerics["stability"], numerics["stability_eigenvalues"], dt)
         self.switch = numerics["branch_switching"]
         self.amplitude = numerics["branch_switch_amplitude"]
         self.rtol = numerics["critical_rtol"]
