@@ -233,3 +233,27 @@ def test_the_regress_target_compares_the_threshold_table_with_the_reference():
     jobs = dict(line.split() for line in out.splitlines() if re.fullmatch(r"regress(ion)?\s+\d+", line.strip()))
     assert jobs == {"regression": "1", "regress": "1"}
     assert "compare the threshold table with tests/reference/thresholds.csv" in out
+
+
+def _schema_keys(node, prefix=""):
+    """Dotted key paths of a JSON schema; `<name>` stands for any key of a mapping."""
+    out = []
+    for key, sub in node.get("properties", {}).items():
+        out.append(prefix + key)
+        out += _schema_keys(sub, prefix + key + ".")
+    extra = node.get("additionalProperties")
+    if isinstance(extra, dict) and "properties" in extra:
+        holder = {"sweeps": "<name>", "figures": "<name>", "snapshots": "<name>"}.get(prefix[:-1], "<name>")
+        out += _schema_keys(extra, prefix + holder + ".")
+    if isinstance(extra, dict) and "oneOf" in extra:
+        for option in extra["oneOf"]:
+            out += _schema_keys(option, prefix + "<column>.")
+    return out
+
+
+def test_config_readme_describes_every_key_of_the_schema():
+    text = (ROOT / "config" / "README.md").read_text()
+    keys = _schema_keys(_schema())
+    assert len(keys) > 20
+    missing = [k for k in keys if f"`{k}`" not in text]
+    assert not missing, f"config/README.md does not describe {missing}"
