@@ -243,8 +243,7 @@ def _schema_keys(node, prefix=""):
         out += _schema_keys(sub, prefix + key + ".")
     extra = node.get("additionalProperties")
     if isinstance(extra, dict) and "properties" in extra:
-        holder = {"sweeps": "<name>", "figures": "<name>", "snapshots": "<name>"}.get(prefix[:-1], "<name>")
-        out += _schema_keys(extra, prefix + holder + ".")
+        out += _schema_keys(extra, prefix + "<name>.")
     if isinstance(extra, dict) and "oneOf" in extra:
         for option in extra["oneOf"]:
             out += _schema_keys(option, prefix + "<column>.")
