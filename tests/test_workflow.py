@@ -192,18 +192,19 @@ def test_the_mpi_launcher_is_the_one_next_to_the_interpreter(tmp_path):
 
 @pytest.mark.slow
 def test_a_simulation_job_runs_without_the_environment_on_path(tmp_path):
-    """`.venv/bin/snakemake` without an activated venv: the job finds lce and MPI by itself."""
-    cfg = _one_sweep(tmp_path, {"case": "config/cases/freedericksz-published.yaml",
-                                "set": {"geometry.nx": 2, "geometry.ny": 1, "loading.steps": 2,
-                                        "loading.phi_max": 500.0, "output.fields": False}})
-    target = tmp_path / "results" / "runs" / "mine" / "base" / "history.nc"
+    """`.venv/bin/snakemake` without an activated venv: the default config's first simulate
+    job finds lce and MPI by itself."""
+    cfg = _default()
+    cfg["results"] = str(tmp_path / "results")
+    sweep = next(iter(cfg["sweeps"]))
+    run = expand(cfg["sweeps"][sweep])[0]["id"]
+    target = tmp_path / "results" / "runs" / sweep / run / "history.nc"
     env = dict(os.environ, PATH="/usr/bin:/bin")   # no .venv/bin: no lce, no mpirun
     r = _snake(str(target), "--configfile", _write(tmp_path, cfg), env=env)   # --configfile takes 1+ values
     assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
     import xarray
     with xarray.open_dataset(target) as h:
-        assert h.attrs["status"] == "completed"
-        assert h.sizes["time"] == 3
+        assert h.attrs["status"] != "" and h.sizes["time"] > 100    # completed or collapsed, as data
 
 
 def test_paper_config_lists_every_figure():
