@@ -85,7 +85,10 @@ regression:
   reference: tests/reference/thresholds.csv
   # not thresholds: the number of accepted steps follows the step control; a run
   # that ends differently shows in `status` and `final_load`
-  ignore: [steps]
+  # margin_*: where the lowest eigenvalue of a stable state is smallest, a
+  # diagnostic of imperfect bifurcations; on a flat eigenvalue path (a
+  # cantilever's soft mode) its voltage is ill-conditioned, so it is not regressed
+  ignore: [steps, margin_kV, margin_stretch, margin_mode]
   # passes when |new - ref| <= abs + rel·|ref|, abs in the threshold's unit; a
   # column not listed here is compared exactly and reported as such
   tolerances:
@@ -105,6 +108,4 @@ regression:
     critical_stretch: {abs: 1.0e-4}
     critical_mode: exact
     instability: exact                    # buckling, pullin, director-fold or none
-    margin_kV: {abs: 0.15}                # the flat minimum of the lowest eigenvalue: about two steps
-    margin_stretch: {abs: 1.0e-3}
-    margin_mode: exact
+
