@@ -7,8 +7,8 @@ material:
   r: 1.5
   theta0: 5.0
   # Director rotational viscosity γ1 (beyond the paper, which has none). The
-  # spectrum does not depend on it (critical load 3923 V against 3915 V with
-  # γ1 = 0 for the mode case): it is left out of the stability tangent. It is
+  # spectrum hardly depends on it (mode case: critical load 3920.6 V, and
+  # 3918.8 V with γ1 = 0 on the published mesh): it is left out of the stability tangent. It is
   # what lets a step leave an equilibrium that has become unstable (a viscous
   # step grows an unstable θ-coupled mode; with γ1 = 0 and the negligible
   # published inertia, Newton stays on the unstable path). 0.0 reproduces the
