@@ -37,7 +37,10 @@ def buckling_runs(tmp_path_factory):
         d = tmp_path_factory.mktemp(f"buckling-r{r}")
         out[r] = _run(d, "buckling-published.yaml", (EXIT_OK, EXIT_COLLAPSED, EXIT_DIVERGED),
                       **{"geometry.nx": 20, "geometry.ny": 2, "loading.steps": 40,
-                         "output.midline_points": 41, "material.r": r})
+                         "output.midline_points": 41, "material.r": r,
+                         # the response the load path gives by itself (branch switching,
+                         # tested in test_stability, mixes modes 1 and 2 on this 20×2 mesh)
+                         "numerics.branch_switching": False})
     return out
 
 
