@@ -14,6 +14,8 @@ rule aggregate:
     params:
         runs=lambda w: list(RUNS[w.sweep].values()),
         points=config["voltage_points"],
+    conda:
+        "../envs/lce.yaml"
     message:
         "aggregate sweep {wildcards.sweep}"
     script:
@@ -29,6 +31,8 @@ rule thresholds:
         f"{RES}/logs/thresholds.log",
     benchmark:
         f"{RES}/benchmarks/thresholds.tsv"
+    conda:
+        "../envs/lce.yaml"
     message:
         "collect the threshold table"
     script:

@@ -15,6 +15,8 @@ rule figure:
         f"{RES}/benchmarks/figures/{{figure}}.tsv"
     params:
         spec=lambda w: config["figures"][w.figure],
+    conda:
+        "../envs/lce.yaml"
     message:
         "figure {wildcards.figure}"
     script:
@@ -35,6 +37,8 @@ rule snapshot:
         f"{RES}/benchmarks/figures/{{snap}}.tsv"
     params:
         spec=lambda w: config["snapshots"][w.snap],
+    conda:
+        "../envs/lce.yaml"
     message:
         "snapshot panels {wildcards.snap}"
     script:

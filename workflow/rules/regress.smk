@@ -16,6 +16,8 @@ if "regression" in config:
             f"{RES}/logs/regression.log",
         params:
             spec=config["regression"],
+        conda:
+            "../envs/lce.yaml"
         message:
             "compare the threshold table with {input.reference}"
         script:
@@ -24,7 +26,11 @@ if "regression" in config:
     rule regress:
         input:
             f"{RES}/regression.csv",
+        log:
+            f"{RES}/logs/regress.log",
         localrule: True
+        conda:
+            "../envs/lce.yaml"
         message:
             "check the regression table"
         script:
@@ -34,6 +40,8 @@ else:
 
     rule regress:
         localrule: True
+        conda:
+            "../envs/lce.yaml"
         message:
             "no regression section in the config"
         shell:

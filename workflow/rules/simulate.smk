@@ -14,14 +14,17 @@ rule simulate:
         case=lambda w: SWEEPS[w.sweep]["case"],
         sets=lambda w: " ".join(shlex.quote(a) for a in overrides_args(RUNS[w.sweep][w.run]["overrides"])),
         outdir=lambda w, output: str(Path(output.history).parent),
+        lce=LCE,
     threads: config["ranks"]
     resources:
         mpi=shlex.quote(MPI or "mpiexec"),  # profiles/slurm sets srun
         tasks=config["ranks"],
         mem_mb=2000,
         runtime=120,
+    conda:
+        "../envs/lce.yaml"
     message:
         "simulate {wildcards.sweep}/{wildcards.run} on {resources.tasks} rank(s)"
     shell:
-        "OMP_NUM_THREADS=1 {resources.mpi} -n {resources.tasks} {LCE} run {params.case} "
+        "OMP_NUM_THREADS=1 {resources.mpi} -n {resources.tasks} {params.lce} run {params.case} "
         "--out {params.outdir} {params.sets} --record-only --resume > {log} 2>&1"

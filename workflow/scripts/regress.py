@@ -4,9 +4,13 @@ import sys
 from lce_core.analysis import regression as rg
 
 table = rg.read_comparison(snakemake.input[0])  # noqa: F821
-print(rg.render(table))
 bad = rg.failures(table)
 if bad:
-    print(f"regress: {len(bad)} failed comparison(s) in {snakemake.input[0]}:", *bad, sep="\n  ", file=sys.stderr)  # noqa: F821
-    sys.exit(1)
-print(f"regress: all {len(table)} comparisons within tolerance")
+    verdict = "\n  ".join([f"regress: {len(bad)} failed comparison(s) in {snakemake.input[0]}:", *bad])  # noqa: F821
+else:
+    verdict = f"regress: all {len(table)} comparisons within tolerance"
+with open(snakemake.log[0], "w") as log:  # noqa: F821
+    print(rg.render(table), verdict, sep="\n", file=log)
+print(rg.render(table))
+print(verdict, file=sys.stderr if bad else sys.stdout)
+sys.exit(1 if bad else 0)
