@@ -57,6 +57,23 @@ LOCAL_NODES = 0.02        # "a few cells": the top 2 % of the nodes ...
 LOCAL_SHARE = 0.5         # ... carrying more than half of |u|²: localised
 
 
+def owned_size(solver) -> int:
+    """Dofs of the mixed space this rank owns: the PETSc layout of a vector on it."""
+    return solver.W.dofmap.index_map.size_local * solver.W.dofmap.index_map_bs
+
+
+def as_function(solver, vec):
+    """A PETSc vector on the mixed space as a Function (ghost values filled in)."""
+    f = fem.Function(solver.W)
+    f.x.array[:owned_size(solver)] = vec.getArray(readonly=True)
+    f.x.scatter_forward()
+    return f
+
+
+def max_abs(comm, a) -> float:
+    return comm.allreduce(float(np.max(np.abs(a))) if a.size else 0.0, op=MPI.MAX)
+
+
 @dataclass
 class Assessment:
     """Stability of one state: unstable count, lowest eigenvalues, skew part."""
@@ -119,7 +136,7 @@ class StabilityAnalysis:
     def _saddle_negatives(self):
         """n_p + n_φ,free over all ranks: the negatives a stable state's tangent has."""
         s = self.solver
-        nown = s.W.dofmap.index_map.size_local * s.W.dofmap.index_map_bs
+        nown = owned_size(s)
         constrained = np.zeros(nown, dtype=bool)
         for bc in s.bcs:
             dofs, first_ghost = bc.dof_indices()
@@ -285,7 +302,7 @@ class StabilityAnalysis:
         """
         s = self.solver
         comm = self.comm
-        nown = s.W.dofmap.index_map.size_local * s.W.dofmap.index_map_bs
+        nown = owned_size(s)
         Bx = self.B.createVecLeft()
         self.B.mult(vec, Bx)
         x, bx = vec.getArray(readonly=True), Bx.getArray(readonly=True)
@@ -297,9 +314,7 @@ class StabilityAnalysis:
         Bx.destroy()
         director_share = norm_th / max(norm_u + norm_th, 1e-300)
         # nodal |u|² and |θ| with their coordinates, gathered (a few 10^4 nodes at most)
-        w = fem.Function(s.W)
-        w.x.array[:nown] = x
-        w.x.scatter_forward()
+        w = as_function(s, vec)
         u_nodes = w.x.array[u_map].reshape(-1, 2)
         X = s.Vu.tabulate_dof_coordinates()[:, :2]
         n_owned_nodes = s.Vu.dofmap.index_map.size_local
@@ -499,16 +514,9 @@ class StabilityMonitor:
         """w ← w + a v on the unstable state (and on its committed copies, so that no
         velocity is created): the next step follows the branch of that mode."""
         s = self.solver
-        nown = s.W.dofmap.index_map.size_local * s.W.dofmap.index_map_bs
-        x = vec.getArray(readonly=True)
-        du = np.zeros_like(s.w.x.array)
-        du[:nown] = x
-        f = fem.Function(s.W)
-        f.x.array[:] = du
-        f.x.scatter_forward()
-        du = f.x.array
+        du = as_function(s, vec).x.array
         u = du[s.u_map]
-        umax = s.comm.allreduce(float(np.max(np.abs(u))) if u.size else 0.0, op=MPI.MAX)
+        umax = max_abs(s.comm, u)
         i = int(np.argmax(np.abs(u))) if u.size else 0
         sign = 1.0 if (u.size == 0 or u[i] >= 0) else -1.0
         sign = s.comm.bcast(sign, root=0)
@@ -642,12 +650,9 @@ def mode_functions(solver) -> dict:
 
 def fill_mode_functions(solver, vec, functions: dict):
     """Split an eigenvector into its u and θ parts, scaled to max |u| = 1 (a shape, no unit)."""
-    nown = solver.W.dofmap.index_map.size_local * solver.W.dofmap.index_map_bs
-    w = fem.Function(solver.W)
-    w.x.array[:nown] = vec.getArray(readonly=True)
-    w.x.scatter_forward()
-    u = w.x.array[solver.u_map]
-    scale = solver.comm.allreduce(float(np.max(np.abs(u))) if u.size else 0.0, op=MPI.MAX)
+    w = as_function(solver, vec).x.array
+    u = w[solver.u_map]
+    scale = max_abs(solver.comm, u)
     scale = 1.0 / scale if scale > 0 else 1.0
     functions["critical_mode_u"].x.array[:] = scale * u
-    functions["critical_mode_theta"].x.array[:] = scale * w.x.array[solver.theta_map]
+    functions["critical_mode_theta"].x.array[:] = scale * w[solver.theta_map]
