@@ -36,8 +36,10 @@ sweeps:
     case: config/cases/buckling-mode2.yaml
     grid: {loading.rate: [10.0, 1.0, 0.1, 0.01]}
   mode_map:
-    # electrode placement and mode selection: ramp rate × y_e × Lx/Ly (140 × 10 mesh)
+    # electrode placement and mode selection: ramp rate × y_e × Lx/Ly (140 × 10 mesh).
+    # The map needs only each run's critical point and mode, so a run ends there.
     case: config/cases/buckling-mode2.yaml
+    set: {numerics.stop_at: critical}
     grid: {loading.rate: [10.0, 1.0, 0.1, 0.01], geometry.electrode_height: [0.3333333333333333, 0.5, 0.6666666666666666],
            geometry.aspect_ratio: [10.0, 14.0]}
   fig5_uniaxial:

@@ -10,21 +10,18 @@ as rate derivatives of dissipation potentials.
 
 Three-field (`numerics.formulation: three-field`, Hu-Washizu / Simo-Taylor-
 Pister): ψ_vol,mixed becomes K/2 (J̃-1)² - p (J - J̃) with p and J̃
-discontinuous (`state.volume_element`), and F̃ = (J̃/J)^{1/3} F replaces F in
-every equilibrium term: ψ_eq and ψ_anis depend only on the isochoric part
-(unchanged by F̃ but given F̃ all the same), ψ_Frank sees J̃ and C̃⁻¹, and
-Ω = -(J̃/2) ẽ·𝔻ẽ with ẽ = F̃⁻ᵀ e_R = J̃^{-1/3} F̄⁻ᵀ e_R: the volume factor
-of the electric enthalpy is the cell's J̃, no longer det F at a point. Π stays
-one functional and UFL differentiates it in (u, p, θ, φ, J̃). Inertia and
-Kelvin-Voigt damping stay on F.
+discontinuous (`state.volume_element`), and F̃ (det F̃ = J̃;
+`kinematics.modified_deformation_gradient`: in plane strain (J̃/J)^{1/2} on
+the in-plane block, F̃33 = 1) replaces F in every equilibrium term: ψ_eq,
+ψ_anis, ψ_Frank and Ω = -(J̃/2) ẽ·𝔻ẽ with ẽ = F̃⁻ᵀ e_R, so the volume
+factor of the electric enthalpy is the cell's J̃, no longer det F at a point.
+Π stays one functional and UFL differentiates it in (u, p, θ, φ, J̃).
 
-What it does not remove: F̄ = J^{-1/3} F still carries det F at the point,
-and a mode of det F inside a cell that p's space does not contain (the
-bilinear XY mode for P1-disc, the linear ones for P0) costs no volumetric
-energy; at fixed J̃ such a thinning point gains -(J̃^{1/3}/2) F̄⁻ᵀe_R·𝔻F̄⁻ᵀe_R
-like an incompressible point free to stretch out of the plane (F̃33 =
-(J̃/J)^{1/3} ≠ 1). The published bilayers collapse in exactly such modes
-(README, Numerics).
+The Maxwell branches, the Kelvin-Voigt damping and the inertia stay on F
+(`branch_arguments`). Giving the branches F̃ as well was tried on the
+published buckling case: its tangent then showed no critical point up to
+4.42 kV (two-field: 3.79 kV) and Newton stagnated there at every step
+size, so the branch update with F̃ is not used.
 """
 
 from __future__ import annotations
@@ -34,7 +31,7 @@ import time
 import ufl
 from dolfinx import fem
 
-from .kinematics import gradient3, modified_deformation_gradient
+from .kinematics import gradient3
 
 # the terms of MaterialModel.equilibrium_terms, then ψ_vol, kinetic energy and KV dissipation
 ENERGY_NAMES = ("psi_eq", "psi_anis", "psi_gent", "psi_frank", "omega_elec", "psi_vol", "kinetic", "dissipation_kv")
@@ -60,7 +57,7 @@ class Forms:
         if Jt is None:
             F_vol, psi_vol = F, model.volumetric_mixed(F, p)
         else:
-            F_vol, psi_vol = modified_deformation_gradient(F, Jt), model.volumetric_three_field(F, p, Jt)
+            F_vol, psi_vol = state.modified_deformation_gradient(), model.volumetric_three_field(F, p, Jt)
         terms = model.equilibrium_terms(F_vol, theta, gradient3(ufl.grad(theta)), -gradient3(ufl.grad(phi)))
         Pi = sum(terms.values()) + psi_vol
         R = ufl.derivative(Pi * dx, w, v)
@@ -88,13 +85,9 @@ class Forms:
         self.compile_time = time.perf_counter() - t0
 
     def branch_arguments(self, w=None):
-        """g = (F11, F12, F21, F22, F33, θ), the arguments of the branch energies.
-
-        Built from F in both formulations: a branch energy depends only on the
-        isochoric part of Fe = F Fv⁻¹ (`energy.psi_semisoft`), which is the same
-        for F and F̃ = (J̃/J)^{1/3} F, and its flow (Mandel stress Feᵀ∂ψ/∂Fe) is
-        invariant under Fe → αFe; so F̃ would change nothing, and `min_jacobian`
-        keeps reading det F at the points from g.
+        """g = (F11, F12, F21, F22, F33, θ), the arguments of the branch energies, from F
+        in both formulations (see the module notes); `min_jacobian` reads det F at the
+        points from g.
         """
         F = self.state.deformation_gradient(w)
         theta = self.state.split(w)[2]

@@ -38,13 +38,27 @@ def isochoric(F):
     return ufl.det(F) ** (-1.0 / 3.0) * F
 
 
-def modified_deformation_gradient(F, Jt):
-    """F̃ = (J̃/J)^(1/3) F: the isochoric part of F with the volume ratio J̃ (three-field).
+def modified_deformation_gradient(F, Jt, plane_strain=True):
+    """F̃ with det F̃ = J̃ that keeps F's kinematic class (three-field).
 
-    det F̃ = J̃ and F̃/det(F̃)^(1/3) = F/J^(1/3), so energies of the isochoric
-    part alone are unchanged and those that see the volume see J̃.
+    Plane strain: F̃ = (J̃/J)^(1/2) F on the in-plane block, F̃33 = 1. F33 = 1
+    is a constraint of the kinematics, so the volume correction can only act
+    in the plane, and det F̃ = J̃ then asks for the exponent 1/2 (the plane-
+    strain F-bar). The 3D rule (J̃/J)^(1/3) F would give F̃33 = (J̃/J)^(1/3) ≠ 1:
+    a point whose det F falls inside a cell at fixed J̃ would behave like an
+    incompressible point free to stretch out of the plane, whose electro-
+    mechanical pull-in comes at about half the field of a plane-strain point.
+    With the in-plane rule, a pure in-plane dilation of F at the point leaves
+    F̃ unchanged, and such pointwise dilations are not compatible displacement
+    fields (grad u = α(X) I is a gradient only for a constant α): every
+    compatible mode of det F inside a cell changes the shape F̃ sees.
+
+    Plane stress: F33 is a field of its own and (J̃/J)^(1/3) F, the 3D rule.
     """
-    return (Jt / ufl.det(F)) ** (1.0 / 3.0) * F
+    if not plane_strain:
+        return (Jt / ufl.det(F)) ** (1.0 / 3.0) * F
+    a = ufl.sqrt(Jt / ufl.det(F))
+    return ufl.as_matrix([[a * F[0, 0], a * F[0, 1], 0.0], [a * F[1, 0], a * F[1, 1], 0.0], [0.0, 0.0, 1.0]])
 
 
 def director(theta):

@@ -178,6 +178,14 @@ NUMERICS_FIELDS = {
         None,
     ),
     "branch_switch_amplitude": ("1", "size of that perturbation, max |u| / Ly", float, 0.0),
+    "stop_at": (
+        "",
+        "end the run (status `unstable`) at an instability the stability analysis names: never; "
+        "critical (its critical point: buckling or pull-in); pullin (the first localised mode, "
+        "after any buckling); needs numerics.stability other than off",
+        str,
+        ("never", "critical", "pullin"),
+    ),
 }
 OUTPUT_FIELDS = {
     "fields": ("", "write fields for ParaView (format: field_format)", bool, None),
@@ -232,6 +240,7 @@ _NUMERICS = {
     "critical_rtol": 2e-3,
     "branch_switching": False,
     "branch_switch_amplitude": 1e-3,
+    "stop_at": "never",
 }
 _OUTPUT = {
     "fields": True,
@@ -526,6 +535,12 @@ def build_case(data: dict, source: str = "") -> Case:
     if not 0.0 < g["electrode_height"] < 1.0:
         raise ParameterError(
             f"geometry.electrode_height must lie in (0, 1) (fraction of Ly), got {g['electrode_height']}"
+        )
+    n = merged["numerics"]
+    if n["stop_at"] != "never" and n["stability"] == "off":
+        raise ParameterError(
+            f"numerics.stop_at = {n['stop_at']} needs the stability analysis: set numerics.stability "
+            "to inertia or eigen, or stop_at to never"
         )
     return Case(case=case, preset=preset, title=str(data.get("title", case)), source=source, **merged)
 

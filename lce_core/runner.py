@@ -3,6 +3,8 @@
 Step sizes come from `lce_core.stepping.StepController`. A run that cannot
 continue ends cleanly: the history so far is written with status
 `diverged at φ = ...` (or `collapsed`, `failed`) and the exit code says so.
+A run asked to stop at an instability (`numerics.stop_at`) ends with status
+`unstable at φ = ...` naming it, exit code 0.
 """
 
 from __future__ import annotations
@@ -164,6 +166,8 @@ def run_case(
                 if fields and stability.critical is not None and not had_critical:
                     fill_mode_functions(solver, stability.critical.vector, mode)
             records.append(_record(solver, its, cuts, dt_try, wall0, stability))
+            if stability:
+                _check_stop(solver, stability, num["stop_at"])
             _check_collapse(solver, num["collapse_jacobian"])
             elapsed = time.perf_counter() - wall0
             frac = solver.t / T
@@ -188,6 +192,9 @@ def run_case(
         log(f"run ended: {status}")
     except _Collapsed as exc:
         status, code = str(exc), EXIT_COLLAPSED
+        log(f"run ended: {status}")
+    except _Unstable as exc:
+        status = str(exc)
         log(f"run ended: {status}")
     except Exception as exc:  # noqa: BLE001 - any failure is recorded, history kept
         status, code = f"failed: {type(exc).__name__}: {exc}", EXIT_FAILED
@@ -221,6 +228,24 @@ class _Diverged(Exception):
 
 class _Collapsed(Exception):
     pass
+
+
+class _Unstable(Exception):
+    pass
+
+
+def _check_stop(solver, stability, stop_at):
+    """End the run at the instability `numerics.stop_at` names, once located."""
+    e = stability.stop_event(stop_at)
+    if e is None:
+        return
+    mode = f" mode {e.mode}" if e.mode else ""
+    x, y = np.asarray(e.location, dtype=float) * solver.scales.length * 1e3
+    raise _Unstable(
+        f"unstable at {_load_label(solver, e.load)} (numerics.stop_at = {stop_at}): {e.instability}{mode}, "
+        f"eigenvalue {e.eigenvalue:.3e}, largest amplitude near (x, y) = ({x:.4f}, {y:.4f}) mm; "
+        f"step ended at {_load_label(solver, solver.setup.load_value(solver.t))}"
+    )
 
 
 def _check_collapse(solver, j_min):

@@ -446,6 +446,21 @@ class StabilityMonitor:
         """The first instability that is not a director fold."""
         return next((e for e in self.events if e.instability != "director-fold"), None)
 
+    def stop_event(self, stop_at: str) -> CriticalPoint | None:
+        """The event at which `numerics.stop_at` ends the run, once it has been located.
+
+        `critical`: the critical point (the path beyond it is an unstable
+        equilibrium unless the branch is switched). `pullin`: the first localised
+        mode; past it the smooth solution continues only as a mesh-scale
+        pattern (a crease, a collapsing cell), so its load is the end of what
+        the discretisation can represent.
+        """
+        if stop_at == "critical":
+            return self.critical
+        if stop_at == "pullin":
+            return next((e for e in self.events if e.instability == "pullin"), None)
+        return None
+
     def _assess(self, eigen=None):
         t0 = time.perf_counter()
         a = self.analysis.assess(eigen)

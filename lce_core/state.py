@@ -21,7 +21,7 @@ import numpy as np
 import ufl
 from dolfinx import fem
 
-from .kinematics import deformation_gradient
+from .kinematics import deformation_gradient, modified_deformation_gradient
 from .timeint import Newmark
 
 FIELDS = ("u", "p", "theta", "phi", "F33", "Jt")
@@ -38,21 +38,24 @@ def volume_element(cell):
     on a quadrilateral is Q1-disc (4 dofs, with the bilinear XY mode), which is
     not among the stable pairs with Q2. The bilayer meshes are affine
     (graded rectangles), where the mapped DPC space is the physical P1.
-    Triangles: P0, one value per cell; P2/P0 is stable (P2/P1-disc is not
-    without a cubic bubble in u).
+
+    Triangles: P1-disc as well. With P0 (one value a cell, the stable P2/P0
+    pair) the linear part of det F in a P2 triangle is free of volumetric
+    energy, and the bending bilayer collapsed in exactly that mode: a row of
+    triangles above the embedded electrode at det F = 0.40 with J̃ = 0.997.
+    P2/P1-disc is not inf-sup stable on every mesh without a cubic bubble in u;
+    here K is finite (K/μ0 = 1000) and the published bending curves of the
+    three-field run stay within 1 % of the two-field ones below 4.5 kV
+    (README, Numerics), the check that it does not lock.
 
     A discontinuous p constrains J cell by cell: with J̃ in the same space the
     constraint ∫ δp (J - J̃) = 0 makes J̃ the cell-wise L² projection of J, and
     every term that sees the volume sees J̃. A continuous p (two-field) only
-    constrains the projection of J on the continuous degree-1 space. Modes of
-    det F outside the space (XY on quadrilaterals, the linear ones on
-    triangles) remain free of volumetric energy; the bilayer collapses of the
-    three-field runs are such modes (see `lce_core.forms`).
+    constrains the projection of J on the continuous degree-1 space.
     """
-    if cell == basix.CellType.quadrilateral:
-        return basix.ufl.element("DPC", cell, 1)
-    if cell == basix.CellType.triangle:
-        return basix.ufl.element("DG", cell, 0)
+    if cell in (basix.CellType.quadrilateral, basix.CellType.triangle):
+        family = "DPC" if cell == basix.CellType.quadrilateral else "DG"
+        return basix.ufl.element(family, cell, 1)
     raise ValueError(f"three-field formulation: no pressure space for cell {cell}")
 
 
@@ -115,6 +118,13 @@ class MixedState:
         if not self.three_field:
             return None
         return ufl.split(self.w if w is None else w)[self.jt_index]
+
+    def modified_deformation_gradient(self, w=None):
+        """F̃ (`kinematics.modified_deformation_gradient`), None in the two-field formulation."""
+        Jt = self.volume_ratio(w)
+        if Jt is None:
+            return None
+        return modified_deformation_gradient(self.deformation_gradient(w), Jt, plane_strain=not self.plane_stress)
 
     def deformation_gradient(self, w=None):
         u, *_, F33 = self.split(w)

@@ -135,3 +135,13 @@ def test_a_bare_off_in_yaml_is_the_choice_off(tmp_path):
     assert load_case(f, {"numerics.stability": False}).numerics["stability"] == "off"
     with pytest.raises(ParameterError, match="numerics.stability must be one of off, inertia, eigen"):
         load_case(f, {"numerics.stability": True})
+
+
+def test_stopping_at_an_instability_needs_the_stability_analysis(tmp_path):
+    f = tmp_path / "c.yaml"
+    f.write_text("case: buckling\nnumerics:\n  stability: off\n  stop_at: pullin\n")
+    with pytest.raises(ParameterError, match="numerics.stop_at = pullin needs the stability analysis"):
+        load_case(f)
+    assert load_case(f, {"numerics.stability": "inertia"}).numerics["stop_at"] == "pullin"
+    with pytest.raises(ParameterError, match="numerics.stop_at must be one of never, critical, pullin"):
+        load_case(f, {"numerics.stop_at": "crease"})

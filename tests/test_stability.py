@@ -63,6 +63,31 @@ def test_clamped_strip_buckles_at_the_euler_strain_in_the_first_mode(strips):
 
 
 @pytest.mark.slow
+def test_stop_at_critical_ends_the_run_at_the_located_critical_point(strips, tmp_path):
+    ds_full, eps_full = strips[(20, False)]
+    case = load_case(
+        CASES / "euler-strip.yaml",
+        {
+            "geometry.nx": 80,
+            "loading.steps": 14,
+            "loading.shortening": 1.4 * euler_strain(20),
+            "numerics.critical_rtol": 1e-5,
+            "numerics.stop_at": "critical",
+        },
+    )
+    code, status = run_case(case, tmp_path, write_fields=False)
+    assert code == EXIT_OK
+    assert status.startswith("unstable at") and "buckling mode 1" in status, status
+    ds = load_history(tmp_path / "history.nc")
+    # the same critical point as the run to the end, which had steps beyond it
+    assert 1.0 - float(ds.attrs["critical_load"]) == pytest.approx(eps_full, rel=1e-6)
+    assert ds.sizes["time"] < ds_full.sizes["time"]
+    # ... and the run ends with the first step past it
+    step = 1.4 * euler_strain(20) / 14
+    assert eps_full <= 1.0 - float(ds["stretch"].values[-1]) < eps_full + step
+
+
+@pytest.mark.slow
 def test_holding_mid_span_selects_the_antisymmetric_mode(strips):
     ds, eps = strips[(20, True)]
     _, eps1 = strips[(20, False)]

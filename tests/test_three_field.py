@@ -99,7 +99,7 @@ def _volumetric_derivative(s):
     of the volumetric stress that the three-field p does not carry (p3 = p2 - this)."""
     _, _, theta, phi, _ = s.state.split()
     Jt = ufl.variable(s.state.volume_ratio())
-    Ft = modified_deformation_gradient(s.state.deformation_gradient(), Jt)
+    Ft = modified_deformation_gradient(s.state.deformation_gradient(), Jt, plane_strain=not s.state.plane_stress)
     terms = s.forms.model.equilibrium_terms(Ft, theta, gradient3(ufl.grad(theta)), -gradient3(ufl.grad(phi)))
     return _at_points(s, ufl.diff(sum(terms.values()), Jt))
 
@@ -124,8 +124,9 @@ def test_patch_solution_is_the_same_in_both_formulations(patch_pair):
     assert abs(np.ptp(_field(two, "u"))) > 0.1
     assert abs(_field(two, "theta").mean() - np.radians(30.0)) > 0.05
     assert np.abs(p2).max() > 1.0
+    # in plane strain F̄33 = J^(-1/3): even uncharged, ψ_eq sees the volume, and p differs
+    assert np.abs(p3 - p2).max() > 1e-4
     charged = isinstance(two.setup, ChargedPatch)
-    assert (np.abs(p3 - p2).max() > 1e-4) == charged
     for k in ("psi_eq", "psi_anis", "psi_frank", "omega_elec", "psi_vol", "psi_neq"):
         a, b = two.integrals()[k], three.integrals()[k]
         assert a == pytest.approx(b, rel=1e-9, abs=1e-12 * abs(two.integrals()["psi_eq"])), k
@@ -235,7 +236,7 @@ def test_three_field_keeps_the_volume_ratio_equal_to_det_F_cell_by_cell(distorte
     assert np.ptp(Jq) > 1e-3
     # ... but its cell averages equal those of J̃ (the constraint is cell-wise) ...
     assert np.abs(J_avg - Jt_avg).max() < 1e-10
-    # ... and J̃ is the L² projection of J on the discontinuous space of p (P1-disc / P0)
+    # ... and J̃ is the L² projection of J on the discontinuous space of p (P1-disc)
     Vp, _ = three.state.collapse(1)
     q = ufl.TestFunction(Vp)
     r = fem_petsc.assemble_vector(fem.form((J - Jt) * q * three.forms.dx, jit_options=three.jit))
@@ -250,6 +251,28 @@ def test_three_field_keeps_the_volume_ratio_equal_to_det_F_cell_by_cell(distorte
     assert J_min == pytest.approx(Jq.min(), abs=1e-12)
     assert Jt_there == pytest.approx(Jt_q[np.argmin(Jq)], abs=1e-12)
     assert np.isnan(distorted["two-field"].min_volume_ratio())
+
+
+@pytest.mark.slow
+def test_plane_strain_modified_gradient_has_the_volume_ratio_and_the_shape_of_F(distorted):
+    """F̃ keeps F33 = 1 and the in-plane shape of F at every point, and det F̃ = J̃, where
+    det F differs from J̃ inside the cells."""
+    three = distorted["three-field"]
+    F, Ft, Jt = (
+        three.state.deformation_gradient(),
+        three.state.modified_deformation_gradient(),
+        three.state.volume_ratio(),
+    )
+    J, Jtq = _at_points(three, ufl.det(F)).ravel(), _at_points(three, Jt).ravel()
+    assert np.abs(J - Jtq).max() > 1e-4  # not the trivial case F̃ = F
+    assert np.allclose(_at_points(three, ufl.det(Ft)).ravel(), Jtq, rtol=0, atol=1e-12)
+    entries = _at_points(three, ufl.as_vector([Ft[i, j] for i in range(3) for j in range(3)]))
+    assert np.allclose(entries[:, [2, 5, 6, 7]], 0.0, rtol=0, atol=1e-14)  # still a plane deformation
+    assert np.allclose(entries[:, 8], 1.0, rtol=0, atol=1e-14)  # F̃33 = 1
+    shape = _at_points(three, ufl.as_vector([F[i, j] for i in (0, 1) for j in (0, 1)])) / np.sqrt(J)[:, None]
+    shape_t = _at_points(three, ufl.as_vector([Ft[i, j] for i in (0, 1) for j in (0, 1)])) / np.sqrt(Jtq)[:, None]
+    assert np.allclose(shape, shape_t, rtol=0, atol=1e-12)
+    assert distorted["two-field"].state.modified_deformation_gradient() is None
 
 
 @pytest.mark.slow

@@ -353,7 +353,7 @@ def test_the_slurm_profile_runs_each_simulation_on_the_configured_ranks_with_sru
     # the job's message names resources.tasks, its shell command resources.mpi and resources.tasks
     messages = re.findall(r"^Job \d+: simulate \S+ on (\d+) rank\(s\)$", r.stdout, re.M)
     launches = re.findall(r"^Shell command: OMP_NUM_THREADS=1 (\S+) -n (\d+) \S+ -m lce_core\.cli run ", r.stdout, re.M)
-    n = 69 + 11  # the sweeps' simulations and the convergence levels no sweep has
+    n = 73 + 11  # the sweeps' simulations and the convergence levels no sweep has
     assert jobs["simulate"] == n and len(messages) == len(launches) == n
     assert set(messages) == {str(expected)}
     assert set(launches) == {("srun", str(expected))}
