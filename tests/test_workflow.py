@@ -215,9 +215,9 @@ def test_a_config_file_on_the_command_line_is_the_whole_study():
     assert r.returncode == 0, r.stderr[-2000:]
     jobs = _jobs(r.stdout)
     assert _runs(paper) == 79
-    # ten runs are shared by two sweeps; of the 16 convergence levels, 5 are runs of the sweeps
+    # six runs are shared by two sweeps; of the 16 convergence levels, 5 are runs of the sweeps
     levels = sum(len(s["levels"]) for s in paper["convergence"].values())
-    assert levels == 16 and jobs["simulate"] == 69 + 11
+    assert levels == 16 and jobs["simulate"] == 73 + 11
     assert jobs["aggregate"] == len(paper["sweeps"]) + levels
     assert jobs["convergence"] == len(paper["convergence"])
     assert jobs["snapshot"] == len(paper["snapshots"])
