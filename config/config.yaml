@@ -92,7 +92,7 @@ regression:
   # passes when |new - ref| <= abs + rel·|ref|, abs in the threshold's unit; a
   # column not listed here is compared exactly and reported as such
   tolerances:
-    status: exact                         # kind of ending: completed, diverged, collapsed, failed
+    status: exact                         # kind of ending: completed, diverged, collapsed, unstable, failed
     final_load: {rel: 0.02}               # kV (stretch in tension); a collapse moves by about a step
     freedericksz_onset_kV: {abs: 0.02}    # interpolated between 80 V steps
     freedericksz_mid_kV: {abs: 0.02}

@@ -71,9 +71,10 @@ def psi_volumetric_three_field(F, p, Jt, K):
 
     The p-variation is the constraint J̃ = J (weakly, in the space of p), the
     J̃-variation p = -K(J̃-1) + (terms of the other energies in J̃), the
-    F-derivative the -p J F^{-T} of C.11 as in the two-field form. Eliminating
-    J̃ at the stationary point (J̃ = 1 - p/K) gives back -p(J-1) - p²/(2K),
-    so p is the same pressure in both formulations.
+    F-derivative the -p J F^{-T} of C.11 as in the two-field form. Where the
+    other energies do not depend on J̃, eliminating J̃ (J̃ = 1 - p/K) gives back
+    -p(J-1) - p²/(2K) and p is the two-field pressure; otherwise the two differ
+    by ∂ψ(F̃)/∂J̃ (in plane strain even without a field: F̄33 = J̃^{-1/3}).
     """
     J = ufl.det(F)
     return 0.5 * K * (Jt - 1.0) ** 2 - p * (J - Jt)

@@ -13,15 +13,24 @@ Pister): ψ_vol,mixed becomes K/2 (J̃-1)² - p (J - J̃) with p and J̃
 discontinuous (`state.volume_element`), and F̃ (det F̃ = J̃;
 `kinematics.modified_deformation_gradient`: in plane strain (J̃/J)^{1/2} on
 the in-plane block, F̃33 = 1) replaces F in every equilibrium term: ψ_eq,
-ψ_anis, ψ_Frank and Ω = -(J̃/2) ẽ·𝔻ẽ with ẽ = F̃⁻ᵀ e_R, so the volume
-factor of the electric enthalpy is the cell's J̃, no longer det F at a point.
-Π stays one functional and UFL differentiates it in (u, p, θ, φ, J̃).
+ψ_anis, ψ_gent, ψ_Frank and Ω. Π stays one functional and UFL
+differentiates it in (u, p, θ, φ, J̃).
+
+In plane strain Ω = -(J/2) F⁻ᵀe_R·𝔻F⁻ᵀe_R and ψ_Frank = (K_F/2) J |F⁻ᵀ∇θ|²
+are invariant under an in-plane dilation F → αF (J → α²J, F⁻ᵀ → F⁻ᵀ/α):
+they depend on F only through its in-plane shape F/√J, which F̃ shares, so
+Ω(F̃) = Ω(F) and ψ_Frank(F̃) = ψ_Frank(F) exactly. What F̃ changes is the
+isochoric part the elastic energies see: F̄33 = J̃^{-1/3} instead of
+J^{-1/3}, so a point of a cell can no longer trade det F for out-of-plane
+shape at no volumetric cost.
 
 The Maxwell branches, the Kelvin-Voigt damping and the inertia stay on F
-(`branch_arguments`). Giving the branches F̃ as well was tried on the
-published buckling case: its tangent then showed no critical point up to
-4.42 kV (two-field: 3.79 kV) and Newton stagnated there at every step
-size, so the branch update with F̃ is not used.
+(`branch_arguments`). That is a known inconsistency: a branch sees the
+isochoric part of F Fv⁻¹ with J^{-1/3} at the point, the equilibrium
+branch J̃^{-1/3}. Giving the branches F̃ as well was tried on the published
+buckling case: its tangent then showed no critical point up to 4.42 kV
+(two-field: 3.79 kV) and Newton stagnated there at every step size, so the
+branch update with F̃ is not used until that is understood.
 """
 
 from __future__ import annotations

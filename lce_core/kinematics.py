@@ -38,7 +38,7 @@ def isochoric(F):
     return ufl.det(F) ** (-1.0 / 3.0) * F
 
 
-def modified_deformation_gradient(F, Jt, plane_strain=True):
+def modified_deformation_gradient(F, Jt, plane_strain):
     """F̃ with det F̃ = J̃ that keeps F's kinematic class (three-field).
 
     Plane strain: F̃ = (J̃/J)^(1/2) F on the in-plane block, F̃33 = 1. F33 = 1
@@ -48,10 +48,10 @@ def modified_deformation_gradient(F, Jt, plane_strain=True):
     a point whose det F falls inside a cell at fixed J̃ would behave like an
     incompressible point free to stretch out of the plane, whose electro-
     mechanical pull-in comes at about half the field of a plane-strain point.
-    With the in-plane rule, a pure in-plane dilation of F at the point leaves
-    F̃ unchanged, and such pointwise dilations are not compatible displacement
-    fields (grad u = α(X) I is a gradient only for a constant α): every
-    compatible mode of det F inside a cell changes the shape F̃ sees.
+    With the in-plane rule F̃ has the in-plane shape F/√J of F; a mode of
+    det F inside a cell that keeps the shape (locally conformal, F = α(X) R(X))
+    is invisible to F̃ but turns the material against its director and is
+    seen by the Maxwell branches, which stay on F.
 
     Plane stress: F33 is a field of its own and (J̃/J)^(1/3) F, the 3D rule.
     """

@@ -87,12 +87,11 @@ NUMERICS_FIELDS = {
         "mixed formulation of the near incompressibility. two-field: u and a continuous "
         "degree-1 pressure p (Taylor-Hood); p constrains only the projection of J = det F on the "
         "continuous degree-1 space, and the electric enthalpy -(J/2) e·D e rewards J -> 0 pointwise. "
-        "three-field: Hu-Washizu (u, p, J̃) with p and J̃ discontinuous (P1-disc on quadrilaterals, P0 "
-        "on triangles: inf-sup stable with degree-2 u), J̃ the cell-wise projection of J, and "
-        "F̃ = (J̃/J)^(1/3) F in every equilibrium term, so the volume every energy sees is the cell's J̃; "
-        "the isochoric part still sees det F inside a cell (modes outside p's space, e.g. the bilinear "
-        "XY mode on quadrilaterals): the bilayers still collapse, earlier (README, Numerics); "
-        "1.2-1.4x the dofs",
+        "three-field: Hu-Washizu (u, p, J̃) with p and J̃ discontinuous (P1-disc on both cell types), "
+        "J̃ the cell-wise projection of J, and F̃ with det F̃ = J̃ in every equilibrium term (plane strain: "
+        "(J̃/J)^(1/2) on the in-plane block, F̃33 = 1; plane stress: (J̃/J)^(1/3) F); the Maxwell branches "
+        "stay on F. Published bilayers: bending reaches 6 kV, buckling localises at its top surface from "
+        "4.65 kV (README, Numerics); 1.4x (buckling) to 1.9x (bending) the dofs",
         str,
         ("two-field", "three-field"),
     ),

@@ -166,9 +166,6 @@ def run_case(
                 if fields and stability.critical is not None and not had_critical:
                     fill_mode_functions(solver, stability.critical.vector, mode)
             records.append(_record(solver, its, cuts, dt_try, wall0, stability))
-            if stability:
-                _check_stop(solver, stability, num["stop_at"])
-            _check_collapse(solver, num["collapse_jacobian"])
             elapsed = time.perf_counter() - wall0
             frac = solver.t / T
             eta = (elapsed - solver.setup_time) * (1.0 - frac) / max(frac, 1e-12)
@@ -177,6 +174,11 @@ def run_case(
                 f"step {step:4d}  t = {solver.t:9.4g} s  {_load_label(solver, solver.load.value):>16s}  "
                 f"Newton {its:2d}  λ1 = {pr['lambda1']:.4f}  θ = {pr['theta']:7.2f}°  ETA {eta:6.1f} s"
             )
+            # a located instability came first in load: it names the end even if a cell
+            # also collapsed in this step
+            if stability:
+                _check_stop(solver, stability, num["stop_at"])
+            _check_collapse(solver, num["collapse_jacobian"])
             if fields and (step % case.output["field_every"] == 0):
                 fields.write(solver.t)
             if step % flush_every == 0:

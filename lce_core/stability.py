@@ -142,8 +142,10 @@ class StabilityAnalysis:
 
         Three-field: p and J̃ share one discontinuous space, and their block is
         [[0, M], [M, K M + ...]] (M the mass matrix of that space; the dots are
-        the J̃-curvature of Ω and ψ_Frank, small against K and ≥ 0 for Ω).
-        Eliminating J̃ first (a positive definite block: no negatives) leaves the
+        the J̃-curvature of the elastic energies of F̃, of order μ0 and of either
+        sign, and their coupling to u; in plane strain Ω and ψ_Frank do not
+        depend on J̃). While K ≫ μ0 (K = 1000 μ0) the J̃ block stays positive
+        definite, and eliminating J̃ first (no negatives) leaves the
         two-field structure with the p block -M (K M + ...)⁻¹ M, negative
         definite: each (p, J̃) pair owes exactly one negative, so the count is
         again the p dofs of sub-space 1 plus the free φ dofs, and J̃ owes none.
@@ -427,6 +429,7 @@ class StabilityMonitor:
         self.log = log
         self.analysis = StabilityAnalysis(solver, numerics["stability"], numerics["stability_eigenvalues"], dt)
         self.switch = numerics["branch_switching"]
+        self.stop_at = numerics["stop_at"]
         self.amplitude = numerics["branch_switch_amplitude"]
         self.rtol = numerics["critical_rtol"]
         self.events: list[CriticalPoint] = []
@@ -477,8 +480,10 @@ class StabilityMonitor:
         return f"{a.unstable_count} unstable mode(s){eig}"
 
     def before_step(self):
-        """Keep the last accepted state (a bisection starts there)."""
-        if len(self.events) < self.MAX_EVENTS:
+        """Keep the last accepted state (a bisection starts there); past MAX_EVENTS only
+        while the event `numerics.stop_at` asks for has not been located."""
+        awaiting = self.stop_at != "never" and self.stop_event(self.stop_at) is None
+        if len(self.events) < self.MAX_EVENTS or awaiting:
             self._before = self.solver.save_state()
 
     def after_step(self):
@@ -500,7 +505,9 @@ class StabilityMonitor:
                 f"{cp.instability}, mode {cp.mode}, eigenvalue {cp.eigenvalue:.3e}, "
                 f"θ share {cp.director_share:.2f}, top-node share {cp.local_share:.2f}"
             )
-            if self.switch and not self.switched and cp.instability == "buckling":
+            # a run that ends at this event is left at the step's end, not switched
+            ending = self.stop_event(self.stop_at) is not None
+            if self.switch and not self.switched and cp.instability == "buckling" and not ending:
                 self._perturb(cp.vector)  # continue from the critical state
                 self.switched = True
                 a = self._assess()

@@ -73,6 +73,7 @@ def test_stop_at_critical_ends_the_run_at_the_located_critical_point(strips, tmp
             "loading.shortening": 1.4 * euler_strain(20),
             "numerics.critical_rtol": 1e-5,
             "numerics.stop_at": "critical",
+            "numerics.branch_switching": True,  # not done: the run ends at this point
         },
     )
     code, status = run_case(case, tmp_path, write_fields=False)
@@ -82,9 +83,11 @@ def test_stop_at_critical_ends_the_run_at_the_located_critical_point(strips, tmp
     # the same critical point as the run to the end, which had steps beyond it
     assert 1.0 - float(ds.attrs["critical_load"]) == pytest.approx(eps_full, rel=1e-6)
     assert ds.sizes["time"] < ds_full.sizes["time"]
-    # ... and the run ends with the first step past it
+    # ... and the run ends with the first step past it, left there (not switched)
     step = 1.4 * euler_strain(20) / 14
     assert eps_full <= 1.0 - float(ds["stretch"].values[-1]) < eps_full + step
+    assert status.endswith(f"step ended at λ = {float(ds['stretch'].values[-1]):.4f}")
+    assert "branch switching" not in (tmp_path / "run.log").read_text()
 
 
 @pytest.mark.slow
@@ -163,7 +166,7 @@ def test_reference_state_has_no_unstable_mode(name, overrides, formulation):
     solver = LCESolver(case, comm=MPI.COMM_SELF)
     solver.update_constitutive(solver.case.duration / solver.case.loading["steps"])
     stab = StabilityAnalysis(solver, "eigen")
-    # the negatives owed by the saddle: the p dofs (continuous P1, or P1-disc / P0 with one
+    # the negatives owed by the saddle: the p dofs (continuous P1, or P1-disc with one
     # J̃ per p dof, which owes none) and the free φ dofs
     free_phi = solver.V1.dofmap.index_map.size_global - sum(
         bc.dof_indices()[0].size for bc in solver.bcs if bc.function_space.component() == [3]
@@ -171,6 +174,8 @@ def test_reference_state_has_no_unstable_mode(name, overrides, formulation):
     n_p = solver.state.collapse(1)[0].dofmap.index_map.size_global
     if solver.state.three_field:
         assert solver.state.collapse(solver.state.jt_index)[0].dofmap.index_map.size_global == n_p
+        cells = solver.msh.topology.index_map(solver.msh.topology.dim).size_global
+        assert n_p == 3 * cells  # P1-disc (1, X, Y) on quadrilaterals and triangles alike
     assert stab.expected_negatives == n_p + free_phi
     a = stab.assess()
     assert a.unstable_count == 0

@@ -116,8 +116,8 @@ def test_patch_solution_is_the_same_in_both_formulations(patch_pair):
             assert np.allclose(_field(two, which), _field(three, which), rtol=0, atol=1e-10), which
         J = _at_points(three, ufl.det(three.state.deformation_gradient()))
         assert np.allclose(_at_points(three, three.state.volume_ratio()), J, rtol=0, atol=1e-12)
-        # the same pressure but for the volumetric part of the other energies (Ω: the
-        # Maxwell stress's), which the three-field p carries and the two-field Ω(F) does not
+        # the same pressure but for ∂ψ(F̃)/∂J̃ of the other energies, which the three-field p
+        # carries and the two-field p does not
         p2, p3 = (_at_points(s, s.state.split()[1]) for s in (two, three))
         assert np.allclose(p3, p2 - _volumetric_derivative(three), rtol=0, atol=1e-10 * np.abs(p2).max())
     # the patch did deform, the director turn, and the pressure is not trivial

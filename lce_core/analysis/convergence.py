@@ -330,7 +330,7 @@ COLUMN_UNITS = {
     "unit": "",
     "level": "1 (0 = coarsest)",
     "run": "",
-    "status": "how the run ended (completed, diverged, collapsed, failed)",
+    "status": "how the run ended (completed, diverged, collapsed, unstable, failed)",
     "cells": "1",
     "h": "m (mean cell size, sqrt(Lx Ly / cells))",
     "dt": "s (nominal step, T / steps)",

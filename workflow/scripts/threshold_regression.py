@@ -19,7 +19,7 @@ control, not the physics; a run that ends differently shows in `status` and
 `final_load`). Every other column is a threshold:
 
 - `status` is compared by its kind, the leading word (completed, diverged,
-  collapsed, failed): the rest of the text is the load where the run stopped,
+  collapsed, unstable, failed): the rest of the text is the load where the run stopped,
   which `final_load` carries with a tolerance;
 - numbers are compared with the declared tolerance, |new - ref| <= abs + rel |ref|
   (abs in the threshold's unit), or exactly (`exact`: integers, mode numbers);
