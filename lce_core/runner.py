@@ -177,7 +177,7 @@ def run_case(
             # a located instability came first in load: it names the end even if a cell
             # also collapsed in this step
             if stability:
-                _check_stop(solver, stability, num["stop_at"])
+                _check_stop(solver, stability)
             _check_collapse(solver, num["collapse_jacobian"])
             if fields and (step % case.output["field_every"] == 0):
                 fields.write(solver.t)
@@ -236,15 +236,15 @@ class _Unstable(Exception):
     pass
 
 
-def _check_stop(solver, stability, stop_at):
+def _check_stop(solver, stability):
     """End the run at the instability `numerics.stop_at` names, once located."""
-    e = stability.stop_event(stop_at)
+    e = stability.stop_event
     if e is None:
         return
     mode = f" mode {e.mode}" if e.mode else ""
     x, y = np.asarray(e.location, dtype=float) * solver.scales.length * 1e3
     raise _Unstable(
-        f"unstable at {_load_label(solver, e.load)} (numerics.stop_at = {stop_at}): {e.instability}{mode}, "
+        f"unstable at {_load_label(solver, e.load)} (numerics.stop_at = {stability.stop_at}): {e.instability}{mode}, "
         f"eigenvalue {e.eigenvalue:.3e}, largest amplitude near (x, y) = ({x:.4f}, {y:.4f}) mm; "
         f"step ended at {_load_label(solver, solver.setup.load_value(solver.t))}"
     )

@@ -449,7 +449,8 @@ class StabilityMonitor:
         """The first instability that is not a director fold."""
         return next((e for e in self.events if e.instability != "director-fold"), None)
 
-    def stop_event(self, stop_at: str) -> CriticalPoint | None:
+    @property
+    def stop_event(self) -> CriticalPoint | None:
         """The event at which `numerics.stop_at` ends the run, once it has been located.
 
         `critical`: the critical point (the path beyond it is an unstable
@@ -458,9 +459,9 @@ class StabilityMonitor:
         pattern (a crease, a collapsing cell), so its load is the end of what
         the discretisation can represent.
         """
-        if stop_at == "critical":
+        if self.stop_at == "critical":
             return self.critical
-        if stop_at == "pullin":
+        if self.stop_at == "pullin":
             return next((e for e in self.events if e.instability == "pullin"), None)
         return None
 
@@ -482,7 +483,7 @@ class StabilityMonitor:
     def before_step(self):
         """Keep the last accepted state (a bisection starts there); past MAX_EVENTS only
         while the event `numerics.stop_at` asks for has not been located."""
-        awaiting = self.stop_at != "never" and self.stop_event(self.stop_at) is None
+        awaiting = self.stop_at != "never" and self.stop_event is None
         if len(self.events) < self.MAX_EVENTS or awaiting:
             self._before = self.solver.save_state()
 
@@ -506,7 +507,7 @@ class StabilityMonitor:
                 f"θ share {cp.director_share:.2f}, top-node share {cp.local_share:.2f}"
             )
             # a run that ends at this event is left at the step's end, not switched
-            ending = self.stop_event(self.stop_at) is not None
+            ending = self.stop_event is not None
             if self.switch and not self.switched and cp.instability == "buckling" and not ending:
                 self._perturb(cp.vector)  # continue from the critical state
                 self.switched = True

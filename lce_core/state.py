@@ -44,17 +44,17 @@ def volume_element(cell):
     energy, and the bending bilayer collapsed in exactly that mode: a row of
     triangles above the embedded electrode at det F = 0.40 with J̃ = 0.997.
     P2/P1-disc is not inf-sup stable on every mesh without a cubic bubble in u;
-    here K is finite (K/μ0 = 1000) and the published bending curves of the
-    three-field run stay within 1 % of the two-field ones below 4.5 kV
-    (README, Numerics), the check that it does not lock.
+    here K is finite (K/μ0 = 1000). On the published bending mesh the Fréedericksz
+    thresholds stay within 0.34 % of two-field and θ and the tip rotation within
+    1.6 % up to 3 kV (README, Numerics); no converged reference says more yet.
 
     A discontinuous p constrains J cell by cell: with J̃ in the same space the
     constraint ∫ δp (J - J̃) = 0 makes J̃ the cell-wise L² projection of J, and
     every term that sees the volume sees J̃. A continuous p (two-field) only
     constrains the projection of J on the continuous degree-1 space.
     """
-    if cell in (basix.CellType.quadrilateral, basix.CellType.triangle):
-        family = "DPC" if cell == basix.CellType.quadrilateral else "DG"
+    family = {basix.CellType.quadrilateral: "DPC", basix.CellType.triangle: "DG"}.get(cell)
+    if family is not None:
         return basix.ufl.element(family, cell, 1)
     raise ValueError(f"three-field formulation: no pressure space for cell {cell}")
 
