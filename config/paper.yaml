@@ -5,6 +5,10 @@ ranks: 1
 voltage_points: 201
 
 sweeps:
+  # The bilayer sweeps whose figures need no per-step spectrum assess stability by
+  # the inertia count alone (critical points, their modes and branch switching are
+  # the same as with `eigen`, which also records the lowest eigenpairs of every
+  # step: fig16_rate keeps it for its eigenvalue paths).
   fig7_theta0:
     case: config/cases/freedericksz-published.yaml
     grid: {material.theta0: [5.0, 30.0, 45.0, 60.0]}
@@ -16,21 +20,27 @@ sweeps:
     grid: {loading.rate: [10.0, 1.0, 0.1, 0.01]}
   fig10_r:
     case: config/cases/bending-published.yaml
+    set: {numerics.stability: inertia}
     grid: {material.r: [1.5, 1.7, 1.9, 2.1, 2.3]}
   fig10_theta0:
     case: config/cases/bending-published.yaml
+    set: {numerics.stability: inertia}
     grid: {material.theta0: [5.0, 30.0, 45.0, 60.0]}
   fig11_rate:
     case: config/cases/bending-published.yaml
+    set: {numerics.stability: inertia}
     grid: {loading.rate: [10.0, 1.0, 0.1, 0.01]}
   fig13_r:
     case: config/cases/buckling-published.yaml
+    set: {numerics.stability: inertia}
     grid: {material.r: [1.5, 1.7, 1.9, 2.1, 2.3]}
   fig13_theta0:
     case: config/cases/buckling-published.yaml
+    set: {numerics.stability: inertia}
     grid: {material.theta0: [5.0, 30.0, 45.0, 60.0]}
   fig15_rate:
     case: config/cases/buckling-published.yaml
+    set: {numerics.stability: inertia}
     grid: {loading.rate: [10.0, 1.0, 0.1, 0.01]}
   fig16_rate:
     case: config/cases/buckling-mode2.yaml
@@ -39,7 +49,7 @@ sweeps:
     # electrode placement and mode selection: ramp rate × y_e × Lx/Ly (140 × 10 mesh).
     # The map needs only each run's critical point and mode, so a run ends there.
     case: config/cases/buckling-mode2.yaml
-    set: {numerics.stop_at: critical}
+    set: {numerics.stop_at: critical, numerics.stability: inertia}
     grid: {loading.rate: [10.0, 1.0, 0.1, 0.01], geometry.electrode_height: [0.3333333333333333, 0.5, 0.6666666666666666],
            geometry.aspect_ratio: [10.0, 14.0]}
   fig5_uniaxial:
@@ -85,6 +95,7 @@ convergence:
     thresholds: [freedericksz_mid_kV, collapse_kV]
   bending_mesh:
     case: config/cases/bending-published.yaml
+    set: {numerics.stability: inertia}   # as the sweeps, which share the published level
     levels:
       - {geometry.nx: 40, geometry.ny: 4}
       - {geometry.nx: 80, geometry.ny: 8}      # published (triangles)
@@ -92,6 +103,7 @@ convergence:
     thresholds: ["rotation_reversals_kV[0]", "rotation_reversals_kV[1]", critical_kV, collapse_kV]
   buckling_mesh:
     case: config/cases/buckling-published.yaml
+    set: {numerics.stability: inertia}   # as the sweeps, which share the published level
     levels:
       - {geometry.nx: 50, geometry.ny: 5}
       - {geometry.nx: 100, geometry.ny: 10}    # published
