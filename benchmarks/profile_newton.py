@@ -21,6 +21,7 @@ import dolfinx_solver  # noqa: F401
 from dolfinx.fem import petsc as fem_petsc
 from mpi4py import MPI
 
+from lce_core import smallsolve
 from lce_core.cli import _parse_set
 from lce_core.parameters import load_case
 
@@ -43,6 +44,11 @@ def main(argv=None):
     ap.add_argument("case")
     ap.add_argument("--steps", type=int, default=20, help="load steps to profile (after one warm-up step)")
     ap.add_argument("--set", nargs="*", default=[], metavar="SECTION.KEY=VALUE")
+    ap.add_argument(
+        "--assess",
+        choices=("inertia", "eigen"),
+        help="also time one stability assessment of the last state (quasi-static tangent, factorisation)",
+    )
     args = ap.parse_args(argv)
     from lce_core.solver import LCESolver
 
@@ -58,6 +64,7 @@ def main(argv=None):
     _timed(vb, "set_g", "  g at the points", totals)
     _timed(vb.kernels, "local", "  branch kernel: local residual", totals)
     _timed(vb.kernels, "tangent", "  branch kernel: tangent", totals)
+    _timed(smallsolve, "solve", "  batched 5x5 solves (local + condensation)", totals)
     _timed(nw, "before_jacobian", "branch tangent condensation", totals)
     _timed(nw, "assemble_residual", "residual assembly", totals)
     ksp = nw.snes.getKSP()
@@ -94,12 +101,34 @@ def main(argv=None):
         f"{vb.nb} branches, {MPI.COMM_WORLD.size} rank(s)"
     )
     print(f"{args.steps} steps, {iters} Newton iterations, {wall:.2f} s: {per_it * 1e3:.1f} ms per iteration")
-    print(f"  {'part':36s} {'ms/iteration':>12s}")
+    print(f"  {'part':44s} {'ms/iteration':>12s}")
     for k, v in sorted(totals.items(), key=lambda kv: -kv[1]):
-        print(f"  {k:36s} {v / max(iters, 1) * 1e3:12.1f}")
-    print(f"  {'matrix assembly':36s} {t_mat * 1e3:12.1f}")
-    print(f"  {'MUMPS factorisation + solve':36s} {t_fact * 1e3:12.1f}")
+        print(f"  {k:44s} {v / max(iters, 1) * 1e3:12.1f}")
+    print(f"  {'matrix assembly':44s} {t_mat * 1e3:12.1f}")
+    print(f"  {'MUMPS factorisation + solve':44s} {t_fact * 1e3:12.1f}")
     print(f"floor (assembly + factorisation): {floor * 1e3:.1f} ms; one iteration = {per_it / floor:.2f} x floor")
+    if args.assess:
+        profile_assessment(solver, args.assess, dt, n_rep)
+
+
+def profile_assessment(solver, mode, dt, n_rep):
+    """Parts of one stability assessment (lce_core.stability) at the solver's state."""
+    from lce_core.stability import StabilityAnalysis
+
+    analysis = StabilityAnalysis(solver, mode, 1, dt)
+    parts = defaultdict(float)
+    _timed(solver.viscous, "update", "branches re-condensed over Δt", parts)
+    _timed(solver.viscous, "assemble_tangent", "branch tangent", parts)
+    _timed(solver, "assemble_quasi_static_tangent", "quasi-static tangent (all of it)", parts)
+    _timed(analysis, "quasi_static_tangent", "tangent + symmetric part", parts)
+    _timed(analysis, "assess", "assessment (all of it)", parts)
+    analysis.assess()  # first factorisation: symbolic analysis
+    parts.clear()
+    for _ in range(n_rep):
+        analysis.assess()
+    print(f"stability assessment ({mode}), ms per assessment:")
+    for k, v in sorted(parts.items(), key=lambda kv: -kv[1]):
+        print(f"  {k:44s} {v / n_rep * 1e3:12.1f}")
 
 
 if __name__ == "__main__":

@@ -31,6 +31,7 @@ import numpy as np
 import ufl
 from dolfinx import fem
 
+from . import smallsolve
 from .jit import hot_options
 from .kinematics import COMPONENTS, block_det, components, viscous_from_components
 from .model import MaterialModel
@@ -215,8 +216,10 @@ class ViscousBranches:
             if err < tol:
                 self.local_iterations += it
                 return x, dR
+            if not np.isfinite(err):  # an invalid Fe (det ≤ 0) or a singular ∂R/∂Fv
+                break
             with np.errstate(all="ignore"):
-                x = x - np.linalg.solve(dR, R[..., None])[..., 0]
+                x = x - smallsolve.solve(dR, R)
         raise LocalUpdateError(f"backward-Euler update of the Maxwell branches did not converge (|R| = {err:.2e})")
 
     def _sum_branches(self, a):
@@ -262,7 +265,7 @@ class ViscousBranches:
             self.kernels.qd.write(self.kernels.fv, self.Fv.reshape(-1, NV))
             self._inputs_current = True
         dSdg, dSdv, dRdg = self.kernels.tangent()
-        dFv_dg = -np.linalg.solve(dR, dRdg)
+        dFv_dg = -smallsolve.solve(dR, dRdg)
         self._dFv_dg = dFv_dg.reshape(self.nb, -1, NV, NG)
         self.qd.write(self.tangent, self._sum_branches(dSdg + dSdv @ dFv_dg))
 

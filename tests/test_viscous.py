@@ -91,3 +91,22 @@ def test_det_fv_drift_of_backward_euler_is_first_order_in_the_step():
         drift.append(mp.viscous.max_det_drift())
     rates = np.log2(np.array(drift[:-1]) / np.array(drift[1:]))
     assert np.all((rates > 0.8) & (rates < 1.3)), (drift, rates)
+
+
+def test_batched_small_solve_matches_lapack_with_pivoting_and_flags_singular_rows():
+    from lce_core import smallsolve
+
+    rng = np.random.default_rng(7)
+    A = rng.normal(size=(200, 5, 5)) + 3.0 * np.eye(5)
+    A[0] = np.eye(5)[[3, 0, 4, 1, 2]]  # a permutation: zero on every diagonal, needs pivoting
+    B = rng.normal(size=(200, 5, 6))
+    X = smallsolve.solve(A, B)
+    assert np.max(np.abs(A @ X - B)) < 1e-12  # backward error at round-off
+    assert np.max(np.abs(X - np.linalg.solve(A, B))) < 1e-9  # a few rows have cond ~1e3
+    x = smallsolve.solve(A, B[..., 0])  # one right-hand side per row, as a vector
+    assert x.shape == (200, 5)
+    assert np.max(np.abs(np.einsum("rij,rj->ri", A, x) - B[..., 0])) < 1e-12
+    A[5] = 0.0  # a singular row is non-finite, its neighbours are untouched
+    X = smallsolve.solve(A, B)
+    assert not np.all(np.isfinite(X[5]))
+    assert np.all(np.isfinite(np.delete(X, 5, axis=0)))
