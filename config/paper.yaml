@@ -8,7 +8,9 @@ sweeps:
   # The bilayer sweeps whose figures need no per-step spectrum assess stability by
   # the inertia count alone (critical points, their modes and branch switching are
   # the same as with `eigen`, which also records the lowest eigenpairs of every
-  # step: fig16_rate keeps it for its eigenvalue paths).
+  # step and, from them, the stability margin of a run without a crossing):
+  # fig16_rate keeps `eigen` for its eigenvalue paths, mode_map for the margins
+  # it shows where no eigenvalue crosses zero.
   fig7_theta0:
     case: config/cases/freedericksz-published.yaml
     grid: {material.theta0: [5.0, 30.0, 45.0, 60.0]}
@@ -49,7 +51,7 @@ sweeps:
     # electrode placement and mode selection: ramp rate × y_e × Lx/Ly (140 × 10 mesh).
     # The map needs only each run's critical point and mode, so a run ends there.
     case: config/cases/buckling-mode2.yaml
-    set: {numerics.stop_at: critical, numerics.stability: inertia}
+    set: {numerics.stop_at: critical}
     grid: {loading.rate: [10.0, 1.0, 0.1, 0.01], geometry.electrode_height: [0.3333333333333333, 0.5, 0.6666666666666666],
            geometry.aspect_ratio: [10.0, 14.0]}
   fig5_uniaxial:
