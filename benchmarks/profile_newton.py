@@ -64,7 +64,7 @@ def main(argv=None):
     _timed(vb, "set_g", "  g at the points", totals)
     _timed(vb.kernels, "local", "  branch kernel: local residual", totals)
     _timed(vb.kernels, "tangent", "  branch kernel: tangent", totals)
-    _timed(smallsolve, "solve", "  batched 5x5 solves (local + condensation)", totals)
+    _timed(smallsolve, "solve", "batched 5x5 solves (in the two above)", totals)
     _timed(nw, "before_jacobian", "branch tangent condensation", totals)
     _timed(nw, "assemble_residual", "residual assembly", totals)
     ksp = nw.snes.getKSP()

@@ -18,6 +18,7 @@ where it occurs. The issue's bar is 1 % for θ crossings and λ1.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import subprocess
 import sys
 import time
@@ -71,7 +72,10 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.tolerance <= 0:
         ap.error("--tolerance must be > 0 (0 is the fixed-step run itself)")
-    stem = Path(args.case).stem
+    # the overrides are part of a run's name, so a reused directory is the same run
+    stem = Path(args.case).stem + (
+        "-" + hashlib.sha256(" ".join(sorted(args.set)).encode()).hexdigest()[:8] if args.set else ""
+    )
     fixed_dir = args.out / f"{stem}-fixed"
     ctrl_dir = args.out / f"{stem}-tol{args.tolerance:g}-growth{args.growth:g}"
     runs = {

@@ -3,11 +3,12 @@
 Every Newton iteration solves one 5×5 system per (branch, point) row, up to
 10⁵ of them: the local backward-Euler update (one right-hand side) and the
 condensation of the branch tangent (six). numpy's batched `linalg.solve`
-calls LAPACK once per row, about 0.3-0.6 µs each; the loop below, compiled
-once per machine (gcc, like the FFCx kernels), does the same Gaussian
-elimination with partial pivoting for all rows in one call, about ten times
-faster. A singular row (a zero pivot) gives non-finite values in that row,
-as LAPACK's would be an error; the callers check finiteness.
+calls LAPACK once per row, 0.3-1 µs each; the loop below, compiled once per
+machine by the C compiler that FFCx uses as well ($CC, else `cc`), does the
+same Gaussian elimination with partial pivoting for all rows in one call,
+about three times faster (measured on 45 000 rows of the buckling mesh). A
+singular row (a zero pivot) gives non-finite values in that row, where
+LAPACK would raise; the callers check finiteness.
 """
 
 from __future__ import annotations
@@ -15,6 +16,8 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
+import platform
+import shlex
 import subprocess
 import tempfile
 from pathlib import Path
@@ -69,12 +72,15 @@ def _cache_dir() -> Path:
     return Path(base) / "lce_core"
 
 
-def _library():
-    """The compiled loop, built on first use (atomic: concurrent ranks cannot see half a file)."""
+def load():
+    """The compiled loop, built on first use (atomic: concurrent ranks cannot see half a file).
+
+    Called when the branches are set up, so a missing compiler is reported
+    there, on every rank, before any collective operation."""
     global _lib
     if _lib is not None:
         return _lib
-    key = hashlib.sha256((_SOURCE + " ".join(FLAGS)).encode()).hexdigest()[:16]
+    key = hashlib.sha256(" ".join([_SOURCE, *FLAGS, platform.machine()]).encode()).hexdigest()[:16]
     cache = _cache_dir()
     so = cache / f"smallsolve-{key}.so"
     if not so.exists():
@@ -82,11 +88,10 @@ def _library():
         with tempfile.TemporaryDirectory(dir=cache) as tmp:
             src, out = Path(tmp) / "smallsolve.c", Path(tmp) / "smallsolve.so"
             src.write_text(_SOURCE)
-            cc = os.environ.get("CC", "cc")
+            cc = os.environ.get("CC") or "cc"
             try:
-                subprocess.run(
-                    [cc, *FLAGS, str(src), "-o", str(out), "-lm"], check=True, capture_output=True, text=True
-                )
+                cmd = [*shlex.split(cc), *FLAGS, str(src), "-o", str(out), "-lm"]
+                subprocess.run(cmd, check=True, capture_output=True, text=True)
             except (OSError, subprocess.CalledProcessError) as exc:
                 detail = getattr(exc, "stderr", "") or str(exc)
                 raise RuntimeError(f"compiling the batched solver with {cc!r} failed: {detail.strip()}") from exc
@@ -110,11 +115,11 @@ def solve(A, B):
     if vector:
         X = X[..., None]
     rows, n = A.shape[0], A.shape[1]
-    if A.shape != (rows, n, n) or X.shape[:2] != (rows, n):
+    if A.shape != (rows, n, n) or X.ndim != 3 or X.shape[:2] != (rows, n):
         raise ValueError(f"solve: shapes {A.shape} and {np.shape(B)} do not form batched n×n systems")
     if n > 16:
         raise ValueError(f"solve: systems up to 16×16, got {n}×{n}")
     if rows:
         dptr = ctypes.POINTER(ctypes.c_double)
-        _library().solve_batch(rows, n, X.shape[2], A.ctypes.data_as(dptr), X.ctypes.data_as(dptr))
+        load().solve_batch(rows, n, X.shape[2], A.ctypes.data_as(dptr), X.ctypes.data_as(dptr))
     return X[..., 0] if vector else X

@@ -9,10 +9,16 @@ Two rules, one class:
 - **Error control** (`tolerance` > 0): the local error estimate of an accepted
   step is the distance between the predictor (linear extrapolation of the
   last step, O(Δt²) from the solution) and the converged state. A step whose
-  estimate exceeds the tolerance is redone shorter; otherwise the next Δt is
-  Δt·safety·(tol/e)^(1/2), limited to [1/5, 2]× per step and to `dt_max`.
+  estimate exceeds the tolerance is redone shorter, by safety·(tol/e)^(1/2)
+  (e = C Δt²). An accepted step sizes the next one as Δt·safety·(tol/e)^(1/2),
+  limited to [1/5, 2]× per step and to `dt_max` and never larger right after
+  a rejection; while C = e/Δt² is rising (on the way into a transition) it is
+  extrapolated, C_{n+1} = C_n²/C_{n-1}, which multiplies that by
+  (C_{n-1}/C_n)^(1/2) (Gustafsson's predictive rule, used here only to brake:
+  the elementary rule alone overshoots there and every second step is redone).
   So steps shrink through transitions and near instabilities and grow where
-  the response is smooth. With tolerance 0 the steps are the nominal ones.
+  the response is smooth.
+  With tolerance 0 the steps are the nominal ones.
 
 Every attempt is recorded (`records`): time, Δt, outcome, iterations, error.
 """
@@ -42,6 +48,8 @@ class StepController:
     dt: float = field(init=False)
     easy: int = field(init=False, default=0)
     records: list = field(init=False, default_factory=list)
+    last_constant: float = field(init=False, default=math.nan)  # e/Δt² of the last accepted step
+    rejected: bool = field(init=False, default=False)  # the step under way has been redone
 
     def __post_init__(self):
         self.dt = self.dt_nominal
@@ -74,16 +82,17 @@ class StepController:
         if dt / 2.0 < self.dt_min * (1.0 - 1e-12):
             return None  # at the floor: accept, the error is recorded
         self.records.append((t, dt, "rejected", 0, error))
+        self.rejected = True
         return max(dt * max(SAFETY * math.sqrt(self.tolerance / error), MIN_FACTOR), self.dt_min)
 
     def accepted(self, t: float, dt: float, iterations: int, cuts: int, error: float = math.nan):
         """Record an accepted step and choose the Δt the next one tries."""
         self.records.append((t, dt, "accepted", iterations, error))
         if self.error_control and math.isfinite(error):
-            factor = MAX_FACTOR if error == 0.0 else SAFETY * math.sqrt(self.tolerance / error)
-            self.dt = min(max(dt * min(max(factor, MIN_FACTOR), MAX_FACTOR), self.dt_min), self.dt_max)
-            if cuts:
+            self.dt = min(max(dt * self._factor(error, dt), self.dt_min), self.dt_max)
+            if cuts or self.rejected:
                 self.dt = min(self.dt, dt)
+            self.last_constant, self.rejected = error / dt**2, False
             return
         if cuts:
             self.dt, self.easy = dt, 0
@@ -92,8 +101,26 @@ class StepController:
             if self.easy >= self.grow_after and self.dt < self.dt_max:
                 self.dt, self.easy = min(2.0 * self.dt, self.dt_max), 0
 
+    def _factor(self, error: float, dt: float) -> float:
+        """Growth of Δt after an accepted step of size dt with estimate `error` (rules above)."""
+        if error == 0.0:
+            return MAX_FACTOR
+        factor = SAFETY * math.sqrt(self.tolerance / error)
+        constant = error / dt**2
+        if math.isfinite(self.last_constant) and constant > self.last_constant > 0.0:
+            factor *= math.sqrt(self.last_constant / constant)
+        return min(max(factor, MIN_FACTOR), MAX_FACTOR)
+
     def checkpoint_state(self) -> dict:
-        return {"dt": self.dt, "easy": self.easy, "records": list(self.records)}
+        return {
+            "dt": self.dt,
+            "easy": self.easy,
+            "records": list(self.records),
+            "last_constant": self.last_constant,
+            "rejected": self.rejected,
+        }
 
     def restore_checkpoint(self, state: dict):
         self.dt, self.easy, self.records = state["dt"], state["easy"], list(state["records"])
+        self.last_constant = state.get("last_constant", math.nan)
+        self.rejected = state.get("rejected", False)

@@ -181,6 +181,8 @@ class ViscousBranches:
         self.nb = len(self.branches)
         # no branches (a purely elastic solid): nothing to compile or update
         self.kernels = BranchKernels(point_carrier(self.nb * qd.npoints), consts, jit_options) if self.nb else None
+        if self.nb:
+            smallsolve.load()
         self.stress = qd.function((NG,), "S_neq")
         self.tangent = qd.function((NG, NG), "A_neq")
         self.psi = qd.function((), "psi_neq")
@@ -265,6 +267,8 @@ class ViscousBranches:
             self.kernels.qd.write(self.kernels.fv, self.Fv.reshape(-1, NV))
             self._inputs_current = True
         dSdg, dSdv, dRdg = self.kernels.tangent()
+        # a singular ∂R/∂Fv leaves NaN rows: the factorisation of the Jacobian then
+        # fails and the step is cut, as for any failed linear solve
         dFv_dg = -smallsolve.solve(dR, dRdg)
         self._dFv_dg = dFv_dg.reshape(self.nb, -1, NV, NG)
         self.qd.write(self.tangent, self._sum_branches(dSdg + dSdv @ dFv_dg))

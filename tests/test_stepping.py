@@ -44,14 +44,21 @@ def test_error_control_rejects_inaccurate_steps_and_sizes_the_next_from_the_esti
     shorter = c.too_inaccurate(0.0, 1.0, 4e-3)  # e ∝ Δt²: half the step, a quarter the error
     assert shorter == pytest.approx(0.9 * math.sqrt(1e-3 / 4e-3))
     c.accepted(0.45, 0.45, 3, 0, error=1e-5)
-    assert c.proposal(0.45) == pytest.approx(0.9)  # growth limited to 2x a step
-    c.accepted(1.35, 0.9, 3, 0, error=0.81e-3)
-    assert c.proposal(1.35) == pytest.approx(0.9 * 0.9 / 0.9)  # 0.9 sqrt(1e-3/0.81e-3) = 1
-    assert [r[2] for r in c.records] == ["rejected", "accepted", "accepted"]
+    assert c.proposal(0.45) == pytest.approx(0.45)  # right after a rejection: no growth
+    c.accepted(0.9, 0.45, 3, 0, error=1e-5)
+    assert c.proposal(0.9) == pytest.approx(0.9)  # growth limited to 2x a step
+    c.accepted(1.8, 0.9, 3, 0, error=0.2e-3)  # C = e/Δt² has risen 5x: extrapolated, braking
+    assert c.proposal(1.8) == pytest.approx(0.9 * 0.9 * math.sqrt(1e-3 / 0.2e-3) * math.sqrt(1 / 5))
+    c.accepted(2.7, 0.9, 3, 0, error=0.1e-3)  # C falling: the elementary rule, capped at 2x
+    assert c.proposal(2.7) == pytest.approx(min(0.9 * math.sqrt(1e-3 / 0.1e-3), 2.0) * 0.9)
+    assert [r[2] for r in c.records] == ["rejected", "accepted", "accepted", "accepted", "accepted"]
     state = c.checkpoint_state()
     d = StepController(duration=10.0, dt_nominal=1.0, max_cuts=10, grow_after=3, tolerance=1e-3, dt_max=4.0)
     d.restore_checkpoint(state)
-    assert d.proposal(1.35) == c.proposal(1.35) and d.records == c.records
+    assert d.proposal(2.7) == c.proposal(2.7) and d.records == c.records
+    d.accepted(3.6, 0.9, 3, 0, error=0.5e-3)  # the restored controller remembers C_{n-1}
+    c.accepted(3.6, 0.9, 3, 0, error=0.5e-3)
+    assert d.proposal(3.6) == c.proposal(3.6) < 0.9 * 0.9 * math.sqrt(1e-3 / 0.5e-3)
 
 
 def _relaxation(tolerance):

@@ -110,3 +110,29 @@ def test_batched_small_solve_matches_lapack_with_pivoting_and_flags_singular_row
     X = smallsolve.solve(A, B)
     assert not np.all(np.isfinite(X[5]))
     assert np.all(np.isfinite(np.delete(X, 5, axis=0)))
+
+
+def test_an_inverted_state_fails_the_local_update_at_its_first_evaluation(point):
+    """det F < 0 has no branch energy: the compiled kernel (fast-math flags included)
+    must return non-finite values there, and the local Newton must stop at once."""
+    from lce_core.viscous import LocalUpdateError
+
+    vb = point.viscous
+    calls = []
+    local = vb.kernels.local
+
+    def counted(x):
+        calls.append(1)
+        return local(x)
+
+    vb.kernels.local = counted
+    try:
+        vb.rollback()
+        vb.set_g(np.tile([1.0, 0.0, 0.0, 1.0, -0.5, 0.1], (3, 1)))  # F33 < 0
+        with pytest.raises(LocalUpdateError, match="did not converge"):
+            vb.update(0.01)
+        assert len(calls) == 1
+    finally:
+        vb.kernels.local = local
+        vb.rollback()
+        vb.set_g(np.tile([1.0, 0.0, 0.0, 1.0, 1.0, 0.0], (3, 1)))
