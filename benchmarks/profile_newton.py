@@ -115,17 +115,24 @@ def profile_assessment(solver, mode, dt, n_rep):
     """Parts of one stability assessment (lce_core.stability) at the solver's state."""
     from lce_core.stability import StabilityAnalysis
 
-    analysis = StabilityAnalysis(solver, mode, 1, dt)
+    analysis = StabilityAnalysis(solver, mode, solver.case.numerics["stability_eigenvalues"], dt)
     parts = defaultdict(float)
     _timed(solver.viscous, "update", "branches re-condensed over Δt", parts)
     _timed(solver.viscous, "assemble_tangent", "branch tangent", parts)
     _timed(solver, "assemble_quasi_static_tangent", "quasi-static tangent (all of it)", parts)
     _timed(analysis, "quasi_static_tangent", "tangent + symmetric part", parts)
     _timed(analysis, "assess", "assessment (all of it)", parts)
+    _timed(analysis, "_eigen", "eigenpairs (factorisation + SLEPc)", parts)
+    _timed(analysis, "_inertia", "inertia (factorisation)", parts)
     analysis.assess()  # first factorisation: symbolic analysis
     parts.clear()
     for _ in range(n_rep):
-        analysis.assess()
+        a = analysis.assess()
+    if a.vectors:  # the monitor labels every recorded eigenvector of a step
+        t0 = time.perf_counter()
+        for v in a.vectors:
+            analysis.classify(v)
+        parts[f"classification of the {len(a.vectors)} eigenvectors"] = (time.perf_counter() - t0) * n_rep
     print(f"stability assessment ({mode}), ms per assessment:")
     for k, v in sorted(parts.items(), key=lambda kv: -kv[1]):
         print(f"  {k:44s} {v / n_rep * 1e3:12.1f}")

@@ -57,6 +57,7 @@ INSTABILITIES = ("none", "buckling", "pullin", "director-fold")
 DIRECTOR_SHARE = 0.5  # θ part of its B-norm above this: a director fold
 LOCAL_NODES = 0.02  # "a few cells": the top 2 % of the nodes ...
 LOCAL_SHARE = 0.5  # ... carrying more than half of |u|²: localised
+MAX_NEGATIVE_PAIRS = 8  # negative eigenpairs sought at most beyond the n_eigs nearest zero (`_eigen`)
 
 
 def owned_size(solver) -> int:
@@ -125,6 +126,7 @@ class StabilityAnalysis:
         self._ksp = None
         self._eps = None
         self._S = self._T = None
+        self._dof_xy = {}
 
     # ------------------------------------------------------------ set-up
     def _mass_matrix(self):
@@ -239,7 +241,14 @@ class StabilityAnalysis:
         `all_negative` (at a critical point), when the count says there are
         negative eigenvalues that the solve at σ = 0 did not reach (a mode that
         lost its stiffness abruptly), σ moves down (-0.01, -0.1, ... in units of
-        μ0/Ly²) until all of them are found.
+        μ0/Ly²) until all of them are found, or MAX_NEGATIVE_PAIRS of them.
+
+        That cap matters where director folds pile up: at slow ramps the nearly
+        pointwise θ balance folds node after node, and the count reaches tens
+        of negative eigenvalues clustered far below zero; asking Krylov-Schur
+        for all of them took over ten minutes per assessment on the mode case
+        (140 × 10). The mode that has just crossed is among those nearest zero,
+        which the solve at σ = 0 finds first.
         """
         if self._eps is None:
             eps = SLEPc.EPS().create(self.comm)
@@ -255,7 +264,8 @@ class StabilityAnalysis:
         for sigma in (0.0, -1e-2, -1e-1, -1.0, -10.0, -100.0)[: None if all_negative else 1]:
             eps.setTarget(sigma)
             eps.getST().setShift(sigma)
-            eps.setDimensions(self.n_eigs + (unstable if all_negative else 0), PETSc.DECIDE)
+            wanted = min(unstable, MAX_NEGATIVE_PAIRS) if all_negative else 0
+            eps.setDimensions(self.n_eigs + wanted, PETSc.DECIDE)
             eps.solve()
             if nneg is None:
                 nneg, _, _ = eps.getST().getKSP().getPC().getFactorMatrix().getInertia()
@@ -265,9 +275,12 @@ class StabilityAnalysis:
                 v = S.createVecRight()
                 pairs.append((eps.getEigenpair(i, v).real, v))
             pairs.sort(key=lambda p: p[0])
-            if sum(1 for lam, _ in pairs if lam < 0) >= unstable:
+            if sum(1 for lam, _ in pairs if lam < 0) >= min(unstable, MAX_NEGATIVE_PAIRS):
                 break
-        pairs = pairs[: max(self.n_eigs, unstable)]
+        # beyond the cap, the negative pairs farthest below zero are dropped (ascending order)
+        negative = sum(1 for lam, _ in pairs if lam < 0)
+        pairs = pairs[max(negative - MAX_NEGATIVE_PAIRS, 0) :]
+        pairs = pairs[: max(self.n_eigs, min(unstable, MAX_NEGATIVE_PAIRS))]
         vals = np.full(self.n_eigs, np.nan)
         k = min(len(pairs), self.n_eigs)
         vals[:k] = [p[0] for p in pairs[:k]]
@@ -310,7 +323,7 @@ class StabilityAnalysis:
         # nodal |u|² and |θ| with their coordinates, gathered (a few 10^4 nodes at most)
         w = as_function(s, vec)
         u_nodes = w.x.array[u_map].reshape(-1, 2)
-        X = s.Vu.tabulate_dof_coordinates()[:, :2]
+        X = self._coordinates(s.Vu)
         n_owned_nodes = s.Vu.dofmap.index_map.size_local
         amp = np.sum(u_nodes[:n_owned_nodes] ** 2, axis=1)
         amp_all = np.concatenate(comm.allgather(amp))
@@ -320,7 +333,7 @@ class StabilityAnalysis:
         local_share = float(amp_all[order[:top]].sum() / max(amp_all.sum(), 1e-300))
         if director_share > DIRECTOR_SHARE:
             th = w.x.array[th_map]
-            Xt = s.V1.tabulate_dof_coordinates()[:, :2]
+            Xt = self._coordinates(s.V1)
             nt = s.V1.dofmap.index_map.size_local
             th_all = np.concatenate(comm.allgather(np.abs(th[:nt])))
             Xt_all = np.concatenate(comm.allgather(Xt[:nt]))
@@ -344,6 +357,13 @@ class StabilityAnalysis:
             "local_share": local_share,
             "mode_coefficients": np.asarray(coef),
         }
+
+    def _coordinates(self, V):
+        """(x, y) of a space's dofs, tabulated once (the mesh does not move in the reference frame)."""
+        key = id(V)
+        if key not in self._dof_xy:
+            self._dof_xy[key] = V.tabulate_dof_coordinates()[:, :2]
+        return self._dof_xy[key]
 
     def destroy(self):
         for obj in (self._ksp, self._eps, self.A, self.B, self._S, self._T):

@@ -131,6 +131,25 @@ def test_inertia_count_equals_the_negative_eigenvalues_before_and_after_a_crossi
     assert counts == [0, 1]
 
 
+@pytest.mark.slow
+def test_negative_pairs_sought_are_capped_and_the_nearest_zero_kept(strip_solver, monkeypatch):
+    """Past the second Euler load two modes are negative. Asked for every negative pair,
+    the solve finds both; capped at one (where director folds pile up by the tens, see
+    `_eigen`), it keeps the one nearest zero: the mode that crossed last."""
+    import lce_core.stability as stability
+
+    solver, _ = strip_solver
+    _step_to(solver, 2.3 * euler_strain(20))
+    one = StabilityAnalysis(solver, "eigen", n_eigs=1)
+    full = one.assess(all_negative=True)
+    assert full.unstable_count == 2 and len(full.negative()) == 2
+    monkeypatch.setattr(stability, "MAX_NEGATIVE_PAIRS", 1)
+    capped = one.assess(all_negative=True)
+    assert capped.unstable_count == 2 and len(capped.negative()) == 1
+    assert capped.negative()[0][0] == pytest.approx(max(lam for lam, _ in full.negative()), rel=1e-6)
+    one.destroy()
+
+
 def test_classification_tells_folds_and_localised_modes_from_global_ones():
     solver = LCESolver(load_case(CASES / "freedericksz-published.yaml"), comm=MPI.COMM_SELF)
     stab = StabilityAnalysis(solver, "inertia")
