@@ -26,7 +26,6 @@ import numpy as np
 
 _SOURCE = r"""
 #include <math.h>
-#include <string.h>
 
 /* A (rows, n, n) and B (rows, n, m), row-major; B <- A^{-1} B row by row.
    A is overwritten by its LU factors. n <= 16. */

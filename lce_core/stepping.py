@@ -48,8 +48,6 @@ class StepController:
     dt: float = field(init=False)
     easy: int = field(init=False, default=0)
     records: list = field(init=False, default_factory=list)
-    last_constant: float = field(init=False, default=math.nan)  # e/Δt² of the last accepted step
-    rejected: bool = field(init=False, default=False)  # the step under way has been redone
 
     def __post_init__(self):
         self.dt = self.dt_nominal
@@ -82,17 +80,16 @@ class StepController:
         if dt / 2.0 < self.dt_min * (1.0 - 1e-12):
             return None  # at the floor: accept, the error is recorded
         self.records.append((t, dt, "rejected", 0, error))
-        self.rejected = True
         return max(dt * max(SAFETY * math.sqrt(self.tolerance / error), MIN_FACTOR), self.dt_min)
 
     def accepted(self, t: float, dt: float, iterations: int, cuts: int, error: float = math.nan):
         """Record an accepted step and choose the Δt the next one tries."""
         self.records.append((t, dt, "accepted", iterations, error))
         if self.error_control and math.isfinite(error):
-            self.dt = min(max(dt * self._factor(error, dt), self.dt_min), self.dt_max)
-            if cuts or self.rejected:
+            previous, redone = self._since_last_accepted()
+            self.dt = min(max(dt * self._factor(error, dt, previous), self.dt_min), self.dt_max)
+            if cuts or redone:
                 self.dt = min(self.dt, dt)
-            self.last_constant, self.rejected = error / dt**2, False
             return
         if cuts:
             self.dt, self.easy = dt, 0
@@ -101,26 +98,29 @@ class StepController:
             if self.easy >= self.grow_after and self.dt < self.dt_max:
                 self.dt, self.easy = min(2.0 * self.dt, self.dt_max), 0
 
-    def _factor(self, error: float, dt: float) -> float:
+    def _since_last_accepted(self):
+        """(record of the accepted step before the current one or None, whether the
+        current one was redone for accuracy), read from the records."""
+        redone = False
+        for rec in reversed(self.records[:-1]):
+            if rec[2] == "accepted":
+                return rec, redone
+            redone = redone or rec[2] == "rejected"
+        return None, redone
+
+    def _factor(self, error: float, dt: float, previous) -> float:
         """Growth of Δt after an accepted step of size dt with estimate `error` (rules above)."""
         if error == 0.0:
             return MAX_FACTOR
         factor = SAFETY * math.sqrt(self.tolerance / error)
         constant = error / dt**2
-        if math.isfinite(self.last_constant) and constant > self.last_constant > 0.0:
-            factor *= math.sqrt(self.last_constant / constant)
+        last = previous[4] / previous[1] ** 2 if previous is not None else math.nan
+        if math.isfinite(last) and constant > last > 0.0:
+            factor *= math.sqrt(last / constant)
         return min(max(factor, MIN_FACTOR), MAX_FACTOR)
 
     def checkpoint_state(self) -> dict:
-        return {
-            "dt": self.dt,
-            "easy": self.easy,
-            "records": list(self.records),
-            "last_constant": self.last_constant,
-            "rejected": self.rejected,
-        }
+        return {"dt": self.dt, "easy": self.easy, "records": list(self.records)}
 
     def restore_checkpoint(self, state: dict):
         self.dt, self.easy, self.records = state["dt"], state["easy"], list(state["records"])
-        self.last_constant = state.get("last_constant", math.nan)
-        self.rejected = state.get("rejected", False)
