@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 from dolfinx.fem import petsc as fem_petsc
-from dolfinx.mesh import compute_midpoints
+from dolfinx.mesh import compute_midpoints, exterior_facet_indices
 from mpi4py import MPI
 
 from .forms import ENERGY_NAMES
@@ -26,6 +26,7 @@ class Observables:
         self.probe = PointProbe(state.W.mesh, [probe_points[k] for k in self.probe_names])
         self._qweights = qd.weights()
         self._extra_probe_key = None
+        self._measure = self._on_boundary = None  # fixed by the reference mesh, tabulated on first use
 
     def integrals(self):
         """Energies [J/m] and dissipation powers [W/m] per unit thickness."""
@@ -39,6 +40,12 @@ class Observables:
         e_scale = s.stress * s.length**2
         return {k: v * (e_scale / s.time if k.startswith("dissipation") else e_scale) for k, v in out.items()}
 
+    def _cell_centre(self, point):
+        """Nondimensional centre of the cell that holds owned quadrature point `point`."""
+        msh = self.state.W.mesh
+        cell = self.qd.cells[point // len(self.qd.points)]
+        return compute_midpoints(msh, msh.topology.dim, np.array([cell], dtype=np.int32))[0, :2]
+
     def min_jacobian(self, volume_ratio=False):
         """Global (min J, nondimensional centre of its cell) over the quadrature points,
         from the branch arguments g of the last pointwise update; with `volume_ratio`
@@ -47,16 +54,55 @@ class Observables:
         local = (math.inf, np.full(2, np.nan), math.nan)
         if J.size:
             i = int(np.argmin(J))
-            cell = self.qd.cells[i // len(self.qd.points)]
-            msh = self.state.W.mesh
             Jt = self.volume_ratio()
-            local = (
-                float(J[i]),
-                compute_midpoints(msh, msh.topology.dim, np.array([cell], dtype=np.int32))[0, :2],
-                math.nan if Jt is None else float(Jt[i]),
-            )
+            local = (float(J[i]), self._cell_centre(i), math.nan if Jt is None else float(Jt[i]))
         out = min(self.comm.allgather(local), key=lambda item: item[0])
         return out if volume_ratio else out[:2]
+
+    def localisation(self):
+        """Global (min ρ, nondimensional centre of its cell, whether the cell lies on the
+        boundary), ρ = det F at a quadrature point / mean det F of its cell.
+
+        The mean is the cell's volume ratio (current over reference area; in
+        three-field also the mean of J̃, whose space holds the constants). A
+        deformation the element resolves varies by O(h |∇J|) inside a cell, so
+        ρ stays near 1 and approaches 1 under refinement; a pattern that has
+        localised to the mesh scale (a crease nucleating at a free surface, a
+        pull-in, an intra-cell mode the energy does not see) sends ρ towards 0
+        at the same load on every mesh. ρ does not depend on the formulation's
+        J̃, so both formulations are judged alike.
+        """
+        nq = len(self.qd.points)
+        J = block_det(self.branches.g).reshape(-1, nq)
+        local = (math.inf, np.full(2, np.nan), False)
+        if J.size:
+            w = self._point_measure().reshape(-1, nq)
+            rho = J / ((w * J).sum(axis=1) / w.sum(axis=1))[:, None]
+            i = int(np.argmin(rho))
+            local = (float(rho.flat[i]), self._cell_centre(i), bool(self._boundary_cells()[i // nq]))
+        return min(self.comm.allgather(local), key=lambda item: item[0])
+
+    def _point_measure(self):
+        """Reference weight × |det J| of the cell map at the owned points (the reference
+        geometry never moves, so once per run): the last entry of the energy kernel."""
+        if self._measure is None:
+            self._measure = self._qweights * self.qd.evaluate(self.forms.energy_expr)[:, -1]
+        return self._measure
+
+    def _boundary_cells(self):
+        """Per owned cell: whether one of its facets lies on the boundary of the domain."""
+        if self._on_boundary is None:
+            msh = self.state.W.mesh
+            tdim = msh.topology.dim
+            msh.topology.create_connectivity(tdim - 1, tdim)
+            msh.topology.create_connectivity(tdim, tdim - 1)
+            facets = exterior_facet_indices(msh.topology)
+            cells = msh.topology.connectivity(tdim - 1, tdim)
+            marked = np.zeros(msh.topology.index_map(tdim).size_local + msh.topology.index_map(tdim).num_ghosts, bool)
+            for f in facets:
+                marked[cells.links(f)] = True
+            self._on_boundary = marked[self.qd.cells]
+        return self._on_boundary
 
     def volume_ratio(self):
         """J̃ at the owned quadrature points (three-field), None in the two-field formulation."""

@@ -39,6 +39,11 @@ HISTORY_VARIABLES = {
     "fv_det_drift": ("1", "max |det Fv(i) - 1| over branches and points"),
     "min_jacobian": ("1", "smallest J = det F over the quadrature points"),
     "min_volume_ratio": ("1", "smallest volume ratio J̃ over the quadrature points (three-field only)"),
+    "min_localisation_ratio": (
+        "1",
+        "smallest det F at a quadrature point over the mean det F of its cell (1: resolved; "
+        "towards 0: a pattern localised to the mesh scale)",
+    ),
 }
 
 

@@ -154,6 +154,14 @@ NUMERICS_FIELDS = {
         float,
         0.0,
     ),
+    "localisation_ratio": (
+        "1",
+        "the run stops (status `unstable`, localisation) once det F at a quadrature point falls "
+        "below this fraction of its cell's mean det F: the deformation has localised to the mesh "
+        "scale (a crease, a pull-in) and the mesh no longer resolves it; 0 disables",
+        float,
+        0.0,
+    ),
     "jit_opt": ("", "gcc optimisation for JIT kernels", str, ("-O0", "-O1", "-O2", "-O3")),
     "stability": (
         "",
@@ -233,6 +241,7 @@ _NUMERICS = {
     "step_tolerance": 0.0,
     "step_growth_limit": 1.0,
     "collapse_jacobian": 0.1,
+    "localisation_ratio": 0.0,
     "jit_opt": "-O1",
     "stability": "inertia",
     "stability_eigenvalues": 4,
@@ -346,6 +355,7 @@ UPPER_BOUNDS = {
         2.0,
         "J stays near 1 (nearly incompressible): above 1 a run stops at its first step",
     ),
+    "numerics.localisation_ratio": (1.0, "det F equals its cell's mean when it is uniform: at 1 a run stops at once"),
     "numerics.stability_eigenvalues": (50, "the lowest few decide stability; each costs solves"),
     "numerics.critical_rtol": (0.1, "a coarser critical load is no better than the load steps"),
     "numerics.branch_switch_amplitude": (0.5, "the mode is added as a small perturbation of the state"),

@@ -178,6 +178,7 @@ def run_case(
             # also collapsed in this step
             if stability:
                 _check_stop(solver, stability)
+            _check_localisation(solver, num["localisation_ratio"])
             _check_collapse(solver, num["collapse_jacobian"])
             if fields and (step % case.output["field_every"] == 0):
                 fields.write(solver.t)
@@ -250,6 +251,30 @@ def _check_stop(solver, stability):
     )
 
 
+def _check_localisation(solver, rho_min):
+    """End the run once the deformation inside a cell has localised to the mesh scale.
+
+    Such a pattern sets in at a load that does not move with the mesh, but it
+    then sharpens on the cell size and no finite-element solution follows it
+    (the three-field buckling bilayer: one point at the compressed top surface
+    near a clamp from 4.65 kV, on 100×10 and 150×15 alike, while the tangent
+    stays positive definite, as a crease nucleates without a linear
+    precursor). Its load is the end of what the run can tell; ρ falls from
+    0.9 to 0.5 within a few per cent of load, so the threshold barely moves it.
+    """
+    if rho_min <= 0.0:
+        return
+    rho, where, boundary = solver.localisation()
+    if rho < rho_min:
+        x, y = np.asarray(where) * solver.scales.length * 1e3
+        cell = "a boundary cell" if boundary else "an interior cell"
+        raise _Unstable(
+            f"unstable at {_load_label(solver, solver.setup.load_value(solver.t))} "
+            f"(numerics.localisation_ratio = {rho_min:g}): localisation, det F = {rho:.3f} × its cell's mean "
+            f"in {cell} near (x, y) = ({x:.4f}, {y:.4f}) mm"
+        )
+
+
 def _check_collapse(solver, j_min):
     """End the run once a cell has lost most of its volume (see LCESolver.min_jacobian)."""
     if j_min <= 0.0:
@@ -278,6 +303,7 @@ def _record(solver, its, cuts, dt, wall0, stability=None):
         "wall_time": time.perf_counter() - wall0,
         "fv_det_drift": solver.viscous.max_det_drift(),
         "min_jacobian": solver.min_jacobian()[0],
+        "min_localisation_ratio": solver.localisation()[0],
     }
     lv = solver.setup.load_value(solver.t)
     if solver.setup.electric:

@@ -205,6 +205,11 @@ class LCESolver:
         """
         return self.observe.min_jacobian()
 
+    def localisation(self):
+        """(min ρ, cell centre, boundary cell?), ρ = det F at a point / its cell's mean det F
+        (see Observables.localisation)."""
+        return self.observe.localisation()
+
     def min_volume_ratio(self) -> float:
         """min J̃ over the quadrature points (three-field): the volume ratio the energies see
         (NaN in the two-field formulation)."""

@@ -124,6 +124,33 @@ def test_a_collapsed_cell_ends_the_run_with_its_history(tmp_path, formulation):
         assert abs(ds["min_volume_ratio"].values[-1] - 1.0) < 1e-2
 
 
+@pytest.mark.slow
+def test_a_localised_cell_ends_the_run_as_unstable_with_its_history(tmp_path):
+    # det F varies inside the cells as soon as the field is on: at ratio 1 the first step stops
+    over = {"numerics.localisation_ratio": 1.0, "loading.steps": 20}
+    code, status = run_case(load_case(CANONICAL, over), tmp_path, write_fields=False)
+    assert code == EXIT_OK
+    ds = _history(tmp_path)
+    assert ds.attrs["status"].startswith("unstable at φ =") and "localisation" in status
+    assert "numerics.localisation_ratio = 1" in status
+    assert ds.sizes["time"] == 2 and ds["min_localisation_ratio"].values[-1] < 1.0
+
+
+@pytest.mark.slow
+def test_the_collapse_is_a_localisation_that_a_resolved_state_does_not_show(canonical):
+    """Before the director turns, det F is uniform inside every cell to a part in a
+    hundred; as the run approaches its collapse (J 0.43 at 10 kV), one point falls far
+    below its cell's mean, and most of that fall comes in the last tenth of the load."""
+    ds = canonical
+    kv, rho = ds["phi"].values / 1e3, ds["min_localisation_ratio"].values
+    assert rho[0] == pytest.approx(1.0, abs=1e-12)  # the reference state
+    assert rho[kv < 3.0].min() > 0.99
+    assert rho[-1] < 0.6
+    before = rho[kv <= 9.0].min()
+    assert before - rho[-1] > 1.0 - before  # sudden, not a drift
+    assert ds["min_localisation_ratio"].attrs["units"] == "1"
+
+
 def test_cli_rejects_a_bad_case_file_without_a_traceback(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("case: freedericksz\nmaterial:\n  mu_0: 1.0\n")

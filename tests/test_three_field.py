@@ -289,3 +289,22 @@ def test_two_field_lets_cell_averages_of_det_F_drift_from_the_volume_ratio(disto
     ).max()
     assert gap_two > 1e4 * max(gap_three, 1e-14)
     assert gap_two > 1e-4
+
+
+@pytest.mark.slow
+def test_localisation_ratio_is_det_F_over_the_mean_of_its_cell(distorted):
+    """ρ = det F at a point / the cell's mean det F, in both formulations, against the
+    cell averages assembled from UFL (an independent path: a DG0 projection)."""
+    for s in distorted.values():
+        J = ufl.det(s.state.deformation_gradient())
+        rho = _at_points(s, J).reshape(len(s.qd.cells), -1) / _cell_averages(s, J)[:, None]
+        got, where, boundary = s.localisation()
+        assert got == pytest.approx(rho.min(), abs=1e-12)
+        assert got < 1.0 - 1e-4  # the distorted patch is not uniform inside its cells
+        # the centre of the cell that holds the smallest ratio
+        cell = s.qd.cells[np.unravel_index(np.argmin(rho), rho.shape)[0]]
+        centre = dmesh.compute_midpoints(s.msh, 2, np.array([cell], dtype=np.int32))[0, :2]
+        assert np.allclose(where, centre, atol=1e-12)
+        # 4 × 4 quadrilaterals: the 12 cells around the edge touch the boundary
+        if s.msh.basix_cell().name == "quadrilateral":
+            assert int(s.observe._boundary_cells().sum()) == 12
