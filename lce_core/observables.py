@@ -9,9 +9,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import ufl
+from dolfinx import fem
 from dolfinx.fem import petsc as fem_petsc
-from dolfinx.mesh import compute_midpoints, exterior_facet_indices
+from dolfinx.mesh import compute_midpoints
 from mpi4py import MPI
+from petsc4py import PETSc
 
 from .forms import ENERGY_NAMES
 from .kinematics import block_det
@@ -19,14 +22,17 @@ from .probes import PointProbe
 
 
 class Observables:
-    def __init__(self, state, forms, branches, qd, probe_points: dict, scales, comm):
+    def __init__(self, state, forms, branches, qd, probe_points: dict, scales, comm, jit_options):
         self.state, self.forms, self.branches, self.qd = state, forms, branches, qd
         self.scales, self.comm = scales, comm
         self.probe_names = list(probe_points)
         self.probe = PointProbe(state.W.mesh, [probe_points[k] for k in self.probe_names])
         self._qweights = qd.weights()
         self._extra_probe_key = None
-        self._measure = self._on_boundary = None  # fixed by the reference mesh, tabulated on first use
+        # fixed by the reference mesh (total Lagrangian), tabulated once on every rank:
+        # reference weight × |det J| of the cell map per point (the energy kernel's last entry)
+        self._measure = self._qweights * qd.evaluate(forms.energy_expr)[:, -1]
+        self._on_boundary = self._boundary_cells(jit_options)
 
     def integrals(self):
         """Energies [J/m] and dissipation powers [W/m] per unit thickness."""
@@ -60,49 +66,44 @@ class Observables:
         return out if volume_ratio else out[:2]
 
     def localisation(self):
-        """Global (min ρ, nondimensional centre of its cell, whether the cell lies on the
-        boundary), ρ = det F at a quadrature point / mean det F of its cell.
+        """Global (min ρ, nondimensional centre of its cell, whether the cell has a facet on
+        the boundary), ρ = det F at a quadrature point / the mean det F of its cell.
 
-        The mean is the cell's volume ratio (current over reference area; in
-        three-field also the mean of J̃, whose space holds the constants). A
-        deformation the element resolves varies by O(h |∇J|) inside a cell, so
-        ρ stays near 1 and approaches 1 under refinement; a pattern that has
-        localised to the mesh scale (a crease nucleating at a free surface, a
-        pull-in, an intra-cell mode the energy does not see) sends ρ towards 0
-        at the same load on every mesh. ρ does not depend on the formulation's
-        J̃, so both formulations are judged alike.
+        The mean is the cell's volume ratio (in three-field also the mean of
+        J̃, whose space holds the constants). A deformation the element
+        resolves varies by O(h |∇J|) inside a cell, so ρ stays near 1; a
+        pattern that has localised to the mesh scale (a crease nucleating at a
+        free surface, a pull-in, an intra-cell mode the energy does not see)
+        sends ρ towards 0. ρ does not use J̃, so both formulations are judged
+        alike. A cell whose mean is not positive has collapsed: ρ = 0 there.
         """
         nq = len(self.qd.points)
         J = block_det(self.branches.g).reshape(-1, nq)
         local = (math.inf, np.full(2, np.nan), False)
         if J.size:
-            w = self._point_measure().reshape(-1, nq)
-            rho = J / ((w * J).sum(axis=1) / w.sum(axis=1))[:, None]
+            w = self._measure.reshape(-1, nq)
+            mean = (w * J).sum(axis=1) / w.sum(axis=1)
+            with np.errstate(all="ignore"):
+                rho = np.where(mean[:, None] > 0.0, J / mean[:, None], 0.0)
             i = int(np.argmin(rho))
-            local = (float(rho.flat[i]), self._cell_centre(i), bool(self._boundary_cells()[i // nq]))
+            local = (float(rho.flat[i]), self._cell_centre(i), bool(self._on_boundary[i // nq]))
         return min(self.comm.allgather(local), key=lambda item: item[0])
 
-    def _point_measure(self):
-        """Reference weight × |det J| of the cell map at the owned points (the reference
-        geometry never moves, so once per run): the last entry of the energy kernel."""
-        if self._measure is None:
-            self._measure = self._qweights * self.qd.evaluate(self.forms.energy_expr)[:, -1]
-        return self._measure
+    def _boundary_cells(self, jit_options):
+        """Per owned cell: whether one of its facets lies on the boundary of the domain.
 
-    def _boundary_cells(self):
-        """Per owned cell: whether one of its facets lies on the boundary of the domain."""
-        if self._on_boundary is None:
-            msh = self.state.W.mesh
-            tdim = msh.topology.dim
-            msh.topology.create_connectivity(tdim - 1, tdim)
-            msh.topology.create_connectivity(tdim, tdim - 1)
-            facets = exterior_facet_indices(msh.topology)
-            cells = msh.topology.connectivity(tdim - 1, tdim)
-            marked = np.zeros(msh.topology.index_map(tdim).size_local + msh.topology.index_map(tdim).num_ghosts, bool)
-            for f in facets:
-                marked[cells.links(f)] = True
-            self._on_boundary = marked[self.qd.cells]
-        return self._on_boundary
+        ∫ v ds over piecewise constants is positive exactly on such cells; the
+        reverse scatter adds what a rank assembled on its ghost copy of a cell
+        to the owner's (`exterior_facet_indices` lists owned facets only).
+        """
+        msh = self.state.W.mesh
+        V0 = fem.functionspace(msh, ("DG", 0))
+        b = fem_petsc.assemble_vector(fem.form(ufl.TestFunction(V0) * ufl.ds(domain=msh), jit_options=jit_options))
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        dofs = V0.dofmap.list[self.qd.cells, 0]
+        out = b.array[dofs] > 0.0
+        b.destroy()
+        return out
 
     def volume_ratio(self):
         """J̃ at the owned quadrature points (three-field), None in the two-field formulation."""

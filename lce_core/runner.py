@@ -175,7 +175,8 @@ def run_case(
                 f"Newton {its:2d}  λ1 = {pr['lambda1']:.4f}  θ = {pr['theta']:7.2f}°  ETA {eta:6.1f} s"
             )
             # a located instability came first in load: it names the end even if a cell
-            # also collapsed in this step
+            # also localised or collapsed in this step; a collapse is a localisation
+            # carried further, so with both rules on the localisation names the step
             if stability:
                 _check_stop(solver, stability)
             _check_localisation(solver, num["localisation_ratio"])
@@ -254,13 +255,13 @@ def _check_stop(solver, stability):
 def _check_localisation(solver, rho_min):
     """End the run once the deformation inside a cell has localised to the mesh scale.
 
-    Such a pattern sets in at a load that does not move with the mesh, but it
-    then sharpens on the cell size and no finite-element solution follows it
-    (the three-field buckling bilayer: one point at the compressed top surface
-    near a clamp from 4.65 kV, on 100×10 and 150×15 alike, while the tangent
-    stays positive definite, as a crease nucleates without a linear
-    precursor). Its load is the end of what the run can tell; ρ falls from
-    0.9 to 0.5 within a few per cent of load, so the threshold barely moves it.
+    Such a pattern can set in at a load that does not move with the mesh and
+    then sharpen on the cell size, where no finite-element solution follows it
+    (the three-field buckling bilayer: det F at one point of the compressed top
+    surface near a clamp falls from 0.92 to 0.50 between 4665 and 4785 V, J̃
+    0.994 there, on 100×10 and 150×15 alike, while the tangent stays positive
+    definite, as a crease nucleates without a linear precursor). Its load is
+    the end of what the run can tell.
     """
     if rho_min <= 0.0:
         return
@@ -270,7 +271,7 @@ def _check_localisation(solver, rho_min):
         cell = "a boundary cell" if boundary else "an interior cell"
         raise _Unstable(
             f"unstable at {_load_label(solver, solver.setup.load_value(solver.t))} "
-            f"(numerics.localisation_ratio = {rho_min:g}): localisation, det F = {rho:.3f} × its cell's mean "
+            f"(numerics.localisation_ratio = {rho_min:g}): localisation, det F = {rho:.4g} × its cell's mean "
             f"in {cell} near (x, y) = ({x:.4f}, {y:.4f}) mm"
         )
 

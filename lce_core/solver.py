@@ -74,7 +74,7 @@ class LCESolver:
             num["petsc_options"],
         )
         self.observe = Observables(
-            self.state, self.forms, self.viscous, self.qd, self.setup.probe_points(), self.scales, comm
+            self.state, self.forms, self.viscous, self.qd, self.setup.probe_points(), self.scales, comm, self.jit
         )
         self.setup_time = time.perf_counter() - t0
         self.t = 0.0

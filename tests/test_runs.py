@@ -89,7 +89,7 @@ def test_two_ranks_reproduce_the_one_rank_history(tmp_path):
     assert r.returncode == 0, r.stderr[-2000:]
     h1, h2 = _history(tmp_path / "n1"), _history(tmp_path / "n2")
     assert h2.attrs["mpi_ranks"] == 2
-    for name in ("lambda1", "theta", "psi_eq", "psi_neq", "omega_elec"):
+    for name in ("lambda1", "theta", "psi_eq", "psi_neq", "omega_elec", "min_localisation_ratio"):
         a, b = h1[name].values, h2[name].values
         assert np.allclose(a, b, rtol=1e-8, atol=1e-8 * np.abs(a).max()), name
     assert h1["theta"].values[-1] > 20.0  # the compared range includes the transition
@@ -125,15 +125,21 @@ def test_a_collapsed_cell_ends_the_run_with_its_history(tmp_path, formulation):
 
 
 @pytest.mark.slow
-def test_a_localised_cell_ends_the_run_as_unstable_with_its_history(tmp_path):
-    # det F varies inside the cells as soon as the field is on: at ratio 1 the first step stops
-    over = {"numerics.localisation_ratio": 1.0, "loading.steps": 20}
+def test_a_localised_cell_ends_the_run_as_unstable_with_its_history(tmp_path, canonical):
+    """The run stops at the first step whose ρ falls below the threshold, named, with the
+    history before it: the same steps as the uninterrupted run up to there."""
+    over = {"loading.phi_max": 10e3, "loading.steps": 167, "numerics.localisation_ratio": 0.995}
     code, status = run_case(load_case(CANONICAL, over), tmp_path, write_fields=False)
     assert code == EXIT_OK
     ds = _history(tmp_path)
+    rho = canonical["min_localisation_ratio"].values
+    first = int(np.flatnonzero(rho < 0.995)[0])
+    assert 0 < first < rho.size - 1  # the threshold is crossed mid-run
+    assert ds.sizes["time"] == first + 1
+    assert np.allclose(ds["min_localisation_ratio"].values, rho[: first + 1], rtol=0, atol=1e-10)
     assert ds.attrs["status"].startswith("unstable at φ =") and "localisation" in status
-    assert "numerics.localisation_ratio = 1" in status
-    assert ds.sizes["time"] == 2 and ds["min_localisation_ratio"].values[-1] < 1.0
+    assert "numerics.localisation_ratio = 0.995" in status and f"det F = {rho[first]:.4g} ×" in status
+    assert "boundary cell" in status or "interior cell" in status
 
 
 @pytest.mark.slow

@@ -207,7 +207,8 @@ def _cell_averages(s, expr):
     dx = s.forms.dx
     num = fem_petsc.assemble_vector(fem.form(expr * q * dx, jit_options=s.jit))
     vol = fem_petsc.assemble_vector(fem.form(q * dx, jit_options=s.jit))
-    out = num.array / vol.array
+    dofs = V0.dofmap.list[s.qd.cells, 0]  # in the order of the owned cells
+    out = num.array[dofs] / vol.array[dofs]
     num.destroy()
     vol.destroy()
     return out
@@ -301,10 +302,18 @@ def test_localisation_ratio_is_det_F_over_the_mean_of_its_cell(distorted):
         got, where, boundary = s.localisation()
         assert got == pytest.approx(rho.min(), abs=1e-12)
         assert got < 1.0 - 1e-4  # the distorted patch is not uniform inside its cells
-        # the centre of the cell that holds the smallest ratio
-        cell = s.qd.cells[np.unravel_index(np.argmin(rho), rho.shape)[0]]
+        # the centre of the cell that holds the smallest ratio, and whether it is a boundary cell:
+        # one with two vertices on the same side of the unit square (those two span a facet)
+        k = np.unravel_index(np.argmin(rho), rho.shape)[0]
+        cell = s.qd.cells[k]
         centre = dmesh.compute_midpoints(s.msh, 2, np.array([cell], dtype=np.int32))[0, :2]
         assert np.allclose(where, centre, atol=1e-12)
-        # 4 × 4 quadrilaterals: the 12 cells around the edge touch the boundary
+        X = s.msh.geometry.x[s.msh.geometry.dofmaps[0][s.qd.cells]][:, :, :2]  # (cells, vertices, 2)
+        on_side = [np.isclose(X[:, :, a], v).sum(axis=1) >= 2 for a in (0, 1) for v in (0.0, 1.0)]
+        boundary_cells = np.logical_or.reduce(on_side)
+        assert boundary == boundary_cells[k]
+        # the perimeter has 16 edges, each on one cell; 4 × 4 quadrilaterals: the 12 of the outer ring
+        assert int(np.sum(on_side)) == 16
         if s.msh.basix_cell().name == "quadrilateral":
-            assert int(s.observe._boundary_cells().sum()) == 12
+            assert int(boundary_cells.sum()) == 12
+        assert np.array_equal(s.observe._on_boundary, boundary_cells)
