@@ -27,17 +27,16 @@ class Observables:
         self.scales, self.comm = scales, comm
         self.probe_names = list(probe_points)
         self.probe = PointProbe(state.W.mesh, [probe_points[k] for k in self.probe_names])
-        self._qweights = qd.weights()
         self._extra_probe_key = None
         # fixed by the reference mesh (total Lagrangian), tabulated once on every rank:
         # reference weight × |det J| of the cell map per point (the energy kernel's last entry)
-        self._measure = self._qweights * qd.evaluate(forms.energy_expr)[:, -1]
+        self._measure = qd.weights() * qd.evaluate(forms.energy_expr)[:, -1]
         self._on_boundary = self._boundary_cells(jit_options)
 
     def integrals(self):
         """Energies [J/m] and dissipation powers [W/m] per unit thickness."""
         vals = self.qd.evaluate(self.forms.energy_expr)
-        wq = self._qweights * vals[:, -1]
+        wq = self._measure
         out = {k: float(np.dot(wq, vals[:, i])) for i, k in enumerate(ENERGY_NAMES)}
         out["psi_neq"] = float(np.dot(wq, self.qd.read(self.branches.psi, ())))
         out["dissipation_neq"] = float(np.dot(wq, self.qd.read(self.branches.dissipation, ())))

@@ -179,7 +179,7 @@ def run_case(
             # carried further, so with both rules on the localisation names the step
             if stability:
                 _check_stop(solver, stability)
-            _check_localisation(solver, num["localisation_ratio"])
+            _check_localisation(solver, num["localisation_ratio"], records[-1]["min_localisation_ratio"])
             _check_collapse(solver, num["collapse_jacobian"])
             if fields and (step % case.output["field_every"] == 0):
                 fields.write(solver.t)
@@ -252,7 +252,7 @@ def _check_stop(solver, stability):
     )
 
 
-def _check_localisation(solver, rho_min):
+def _check_localisation(solver, rho_min, rho_recorded):
     """End the run once the deformation inside a cell has localised to the mesh scale.
 
     Such a pattern can set in at a load that does not move with the mesh and
@@ -263,7 +263,7 @@ def _check_localisation(solver, rho_min):
     definite, as a crease nucleates without a linear precursor). Its load is
     the end of what the run can tell.
     """
-    if rho_min <= 0.0:
+    if rho_min <= 0.0 or rho_recorded >= rho_min:  # the step's record holds ρ: the place only when needed
         return
     rho, where, boundary = solver.localisation()
     if rho < rho_min:
