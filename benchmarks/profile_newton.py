@@ -21,7 +21,6 @@ import dolfinx_solver  # noqa: F401
 from dolfinx.fem import petsc as fem_petsc
 from mpi4py import MPI
 
-from lce_core import smallsolve
 from lce_core.cli import _parse_set
 from lce_core.parameters import load_case
 
@@ -62,10 +61,9 @@ def main(argv=None):
     vb, nw = solver.viscous, solver.newton
     _timed(nw, "update_pointwise", "pointwise update (all of it)", totals)
     _timed(vb, "set_g", "  g at the points", totals)
-    _timed(vb.kernels, "local", "  branch kernel: local residual", totals)
-    _timed(vb.kernels, "tangent", "  branch kernel: tangent", totals)
-    _timed(smallsolve, "solve", "batched 5x5 solves (in the two above)", totals)
-    _timed(nw, "before_jacobian", "branch tangent condensation", totals)
+    _timed(vb, "update", "  branch update (local Newton per row)", totals)
+    _timed(vb, "assemble_tangent", "branch tangent (condensed per row)", totals)
+    _timed(nw, "before_jacobian", "before the Jacobian (branch tangent and its copy)", totals)
     _timed(nw, "assemble_residual", "residual assembly", totals)
     ksp = nw.snes.getKSP()
     iters = 0

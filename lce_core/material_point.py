@@ -65,7 +65,7 @@ class MaterialPoint:
         self.eta0 = float(c.eta0.value)
         # no damper, nothing to compile
         self.kv = PointKernel(self.qd, {"x": (NG,), "F_old": (NV,)}, kelvin_voigt, jit) if self.eta0 > 0 else None
-        self.viscous = ViscousBranches(self.qd, c, c.branches, jit)
+        self.viscous = ViscousBranches(self.qd, c, c.branches)
         self.n = npoints
 
     def start(self, theta0=None):

@@ -58,7 +58,7 @@ class LCESolver:
         self.dt = fem.Constant(self.msh, 1.0)
         self.load = fem.Constant(self.msh, 0.0)
         self.qd = QuadratureData(self.msh, num["quadrature_degree"])
-        self.viscous = ViscousBranches(self.qd, self.constants, self.constants.branches, self.jit)
+        self.viscous = ViscousBranches(self.qd, self.constants, self.constants.branches)
         self.bcs = self.setup.boundary_conditions(self.W, self.msh, self.load)
         self.forms = Forms(self.state, MaterialModel(self.constants), self.viscous, self.qd, self.dt, case, self.jit)
         self.compile_time = self.forms.compile_time

@@ -93,46 +93,58 @@ def test_det_fv_drift_of_backward_euler_is_first_order_in_the_step():
     assert np.all((rates > 0.8) & (rates < 1.3)), (drift, rates)
 
 
-def test_batched_small_solve_matches_lapack_with_pivoting_and_flags_singular_rows():
-    from lce_core import smallsolve
+def test_compiled_branch_energy_equals_the_ufl_branch_energy_with_its_derivatives(point):
+    """branches.c writes ψ̂ of eq 59 in closed form: its value, gradient and Hessian in
+    x = (Fe entries, θ) must be those of `MaterialModel.branch_energy` differentiated by UFL."""
+    import ufl
 
-    rng = np.random.default_rng(7)
-    A = rng.normal(size=(200, 5, 5)) + 3.0 * np.eye(5)
-    A[0] = np.eye(5)[[3, 0, 4, 1, 2]]  # a permutation: zero on every diagonal, needs pivoting
-    B = rng.normal(size=(200, 5, 6))
-    X = smallsolve.solve(A, B)
-    assert np.max(np.abs(A @ X - B)) < 1e-12  # backward error at round-off
-    assert np.max(np.abs(X - np.linalg.solve(A, B))) < 1e-9  # a few rows have cond ~1e3
-    x = smallsolve.solve(A, B[..., 0])  # one right-hand side per row, as a vector
-    assert x.shape == (200, 5)
-    assert np.max(np.abs(np.einsum("rij,rj->ri", A, x) - B[..., 0])) < 1e-12
-    A[5] = 0.0  # a singular row is non-finite, its neighbours are untouched
-    X = smallsolve.solve(A, B)
-    assert not np.all(np.isfinite(X[5]))
-    assert np.all(np.isfinite(np.delete(X, 5, axis=0)))
+    from lce_core.kinematics import viscous_from_components
+    from lce_core.model import MaterialModel
+    from lce_core.quadrature import PointKernel, point_carrier
+
+    rows = 40
+    rng = np.random.default_rng(11)
+    x = np.tile([1.0, 0.0, 0.0, 1.0, 1.0, 0.0], (rows, 1)) + 0.3 * rng.uniform(-1, 1, (rows, NG))
+    x[:, 5] = rng.uniform(-2.0, 2.0, rows)  # θ anywhere, also beyond ±π/2
+    case = _case(theta0=35.0, r=1.8, mu_a=0.2e6, a0=0.3, ap=0.05, m=0.7)
+    qd = point_carrier(rows)
+    from lce_core.material import MaterialConstants
+
+    c = MaterialConstants(qd.msh, case)
+    model = MaterialModel(c)
+
+    def build(x):
+        xv = ufl.variable(x)
+        psi = model.branch_energy(viscous_from_components(xv), xv[5])
+        grad = ufl.diff(psi, xv)
+        hess = ufl.diff(grad, xv)
+        return [psi, *grad] + [hess[i, j] for i in range(NG) for j in range(NG)]
+
+    reference = PointKernel(qd, {"x": (NG,)}, build, None)(x=x)
+    from lce_core.viscous import BranchKernel
+
+    compiled = BranchKernel(c).energy(x)
+    scale = np.abs(reference).max(axis=0) + 1.0
+    assert np.max(np.abs(compiled - reference) / scale) < 1e-12
+    assert np.abs(reference[:, 7:]).max() > 1.0  # the Hessian is not trivially small
+    bad = x.copy()
+    bad[:, 4] = -1.0  # det Fe < 0: no energy, NaN in every output
+    assert np.all(np.isnan(BranchKernel(c).energy(bad)))
 
 
 def test_an_inverted_state_fails_the_local_update_at_its_first_evaluation(point):
-    """det F < 0 has no branch energy: the compiled kernel (fast-math flags included)
-    must return non-finite values there, and the local Newton must stop at once."""
+    """det F < 0 has no branch energy: the compiled update must see non-finite values
+    there and stop every row at its first evaluation, reporting the failure."""
     from lce_core.viscous import LocalUpdateError
 
     vb = point.viscous
-    calls = []
-    local = vb.kernels.local
-
-    def counted(x):
-        calls.append(1)
-        return local(x)
-
-    vb.kernels.local = counted
     try:
         vb.rollback()
         vb.set_g(np.tile([1.0, 0.0, 0.0, 1.0, -0.5, 0.1], (3, 1)))  # F33 < 0
-        with pytest.raises(LocalUpdateError, match="did not converge"):
+        before = vb.local_evaluations
+        with pytest.raises(LocalUpdateError, match=r"did not converge in 15 of 15 .*\|R\| = nan"):
             vb.update(0.01)
-        assert len(calls) == 1
+        assert vb.local_evaluations - before == 3 * vb.nb
     finally:
-        vb.kernels.local = local
         vb.rollback()
         vb.set_g(np.tile([1.0, 0.0, 0.0, 1.0, 1.0, 0.0], (3, 1)))

@@ -1,0 +1,69 @@
+"""Hand-written C loops of the hot pointwise work, compiled once per machine.
+
+The compiler is the one FFCx uses as well ($CC, else `cc`); the shared
+library is cached under $XDG_CACHE_HOME/lce_core (else ~/.cache/lce_core),
+keyed by the source, the flags and the processor (its model and feature
+flags: the code is built for the host, -march=native, about 15 % faster on
+the branch update than portable code, and a cache in a home directory may be
+shared by unlike cluster nodes), and written atomically so concurrent ranks
+never load half a file. No -ffast-math: a NaN from an invalid state must
+reach the convergence checks.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import platform
+import shlex
+import subprocess
+import tempfile
+from pathlib import Path
+
+FLAGS = ["-O3", "-march=native", "-fno-math-errno", "-shared", "-fPIC"]
+_loaded: dict[str, ctypes.CDLL] = {}
+
+
+def cache_dir() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "lce_core"
+
+
+def _processor() -> str:
+    try:
+        lines = Path("/proc/cpuinfo").read_text().splitlines()
+    except OSError:
+        return platform.processor()
+    keep = [ln for ln in lines if ln.startswith(("model name", "flags"))][:2]
+    return "\n".join(keep) or platform.processor()
+
+
+def load(source: Path) -> ctypes.CDLL:
+    """The shared library of one C file next to this module (built on first use)."""
+    source = Path(source)
+    if source.name in _loaded:
+        return _loaded[source.name]
+    text = source.read_text()
+    key = hashlib.sha256(" ".join([text, *FLAGS, platform.machine(), _processor()]).encode()).hexdigest()[:16]
+    cache = cache_dir()
+    so = cache / f"{source.stem}-{key}.so"
+    if not so.exists():
+        cache.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=cache) as tmp:
+            out = Path(tmp) / so.name
+            cc = os.environ.get("CC") or "cc"
+            cmd = [*shlex.split(cc), *FLAGS, str(source), "-o", str(out), "-lm"]
+            try:
+                subprocess.run(cmd, check=True, capture_output=True, text=True)
+            except (OSError, subprocess.CalledProcessError) as exc:
+                detail = getattr(exc, "stderr", "") or str(exc)
+                raise RuntimeError(f"compiling {source.name} with {cc!r} failed: {detail.strip()}") from exc
+            os.replace(out, so)
+    lib = _loaded[source.name] = ctypes.CDLL(str(so))
+    return lib
+
+
+def pointer(a):
+    """ctypes double* of a C-contiguous float64 array."""
+    return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
