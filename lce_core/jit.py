@@ -1,26 +1,41 @@
-"""The one JIT policy of the project (FFCx kernels compiled by gcc).
+"""The one JIT policy of the project (FFCx kernels and lce_core's own C, compiled by gcc).
 
-Large forms (the residual and tangent of the mixed problem) are compiled at
-`numerics.jit_opt` (default -O1: measured ~3x faster to compile than dolfinx's
--O2, with the same assembly speed). Small pointwise kernels that run ~10^4
-times per simulation (branch updates, material points) are compiled at
--O2 -march=native, which evaluates them 2x faster for a few seconds more,
-and with gcc's fast-math reassociation but IEEE NaN/inf semantics kept
-(-fno-finite-math-only: a NaN from an invalid state must still reach the
-convergence checks): the branch kernel then runs about 20 % faster and its
-values move by a few ulp (measured 5e-15 on the buckling mesh).
+Every kernel is built for the host (-march=native) with gcc's fast-math
+reassociation but IEEE NaN/inf semantics kept (-fno-finite-math-only: a NaN
+from an invalid state must still reach the convergence checks). Measured on
+buckling-published (one rank): the residual assembles in 9 ms instead of
+17-25 ms at plain -O1 and the Jacobian in 24 ms instead of 41 ms, for the
+same compile time (8-10 s cold); values move by a few ulp. The global forms
+use `numerics.jit_opt` (default -O2; -O0 turns the host flags off too, for
+debugging), pointwise kernels evaluated in every Newton iteration at least -O2.
+
+Host-specific code must not be loaded on another processor, so the FFCx
+cache lives in a subdirectory per processor model and feature set (a home
+directory shared by unlike cluster nodes keeps one cache per node type).
 """
 
 from __future__ import annotations
 
-HOT_FLAGS = ["-O2", "-march=native", "-ffast-math", "-fno-finite-math-only"]
+import hashlib
+import os
+from pathlib import Path
+
+from .native import processor
+
+HOST_FLAGS = ["-march=native", "-ffast-math", "-fno-finite-math-only"]
 
 
-def form_options(opt: str = "-O1") -> dict:
+def cache_dir() -> Path:
+    base = Path(os.getenv("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return base / "fenics" / f"host-{hashlib.sha256(processor().encode()).hexdigest()[:12]}"
+
+
+def form_options(opt: str = "-O2") -> dict:
     """jit_options of the global forms and of expressions evaluated once per step."""
-    return {"cffi_extra_compile_args": [opt], "cffi_libraries": ["m"]}
+    flags = [opt] if opt == "-O0" else [opt, *HOST_FLAGS]
+    return {"cffi_extra_compile_args": flags, "cffi_libraries": ["m"], "cache_dir": cache_dir()}
 
 
 def hot_options(base: dict | None = None) -> dict:
     """jit_options of the pointwise kernels evaluated in every Newton iteration."""
-    return dict(base or form_options(), cffi_extra_compile_args=list(HOT_FLAGS))
+    return dict(base or form_options(), cffi_extra_compile_args=["-O2", *HOST_FLAGS])

@@ -30,7 +30,8 @@ def cache_dir() -> Path:
     return Path(base) / "lce_core"
 
 
-def _processor() -> str:
+def processor() -> str:
+    """The processor model and feature flags (what -march=native compiles for)."""
     try:
         lines = Path("/proc/cpuinfo").read_text().splitlines()
     except OSError:
@@ -45,7 +46,7 @@ def load(source: Path) -> ctypes.CDLL:
     if source.name in _loaded:
         return _loaded[source.name]
     text = source.read_text()
-    key = hashlib.sha256(" ".join([text, *FLAGS, platform.machine(), _processor()]).encode()).hexdigest()[:16]
+    key = hashlib.sha256(" ".join([text, *FLAGS, platform.machine(), processor()]).encode()).hexdigest()[:16]
     cache = cache_dir()
     so = cache / f"{source.stem}-{key}.so"
     if not so.exists():

@@ -162,7 +162,13 @@ NUMERICS_FIELDS = {
         float,
         0.0,
     ),
-    "jit_opt": ("", "gcc optimisation for JIT kernels", str, ("-O0", "-O1", "-O2", "-O3")),
+    "jit_opt": (
+        "",
+        "gcc optimisation of the JIT-compiled forms (with -march=native and fast-math reassociation, NaN kept, "
+        "unless -O0)",
+        str,
+        ("-O0", "-O1", "-O2", "-O3"),
+    ),
     "stability": (
         "",
         "stability of every step from the quasi-static tangent: off, inertia (count of "
@@ -242,7 +248,7 @@ _NUMERICS = {
     "step_growth_limit": 1.0,
     "collapse_jacobian": 0.1,
     "localisation_ratio": 0.0,
-    "jit_opt": "-O1",
+    "jit_opt": "-O2",
     "stability": "inertia",
     "stability_eigenvalues": 4,
     "critical_rtol": 2e-3,
