@@ -295,13 +295,15 @@ static void row(const double *fv, const double *fvn, const double *gr, double c,
 }
 
 /* All branches of all points advanced to g over Δt (c_b = Δt/τ_b, mu_b = μ_b/μ0):
- * Fv (nb x npts x 5) holds the predictor on entry and the solution on exit; S (npts x 6),
+ * Fv (nb x npts x 5) holds the last solution on entry, is moved by the predictor
+ * dFv/dg (g - g_last) (dFv_dg nb x npts x 5 x 6, from the last tangent) and holds the
+ * solution on exit; S (npts x 6),
  * psi, D (npts) receive the sums over branches. Newton per row until max|R| < tol.
  * Returns the number of rows that did not converge; stats = (residual evaluations, max
  * iterations, max |R| over the failed rows). */
 long branch_update(long npts, int nb, const double *k, const double *cb, const double *mub, double inv_dt,
-                   const double *g, const double *Fvn, double *Fv, double tol, int max_it,
-                   double *S, double *psi, double *D, double *stats)
+                   const double *g, const double *g_last, const double *dFv_dg, const double *Fvn, double *Fv,
+                   double tol, int max_it, double *S, double *psi, double *D, double *stats)
 {
     long failed = 0, evaluations = 0;
     int most = 0;
@@ -313,6 +315,11 @@ long branch_update(long npts, int nb, const double *k, const double *cb, const d
         for (long p = 0; p < npts; ++p) {
             long rw = b * npts + p;
             double *x = Fv + 5 * rw;
+            const double *X = dFv_dg + 30 * rw;
+            double dg[6];
+            for (int j = 0; j < 6; ++j) dg[j] = g[6 * p + j] - g_last[6 * p + j];
+            for (int i = 0; i < 5; ++i)
+                for (int j = 0; j < 6; ++j) x[i] += X[i * 6 + j] * dg[j];
             double R[5], dR[25], s[6], ps, d, err = NAN;
             int it;
             const Directors dir = directors(g[6 * p + 5], k);

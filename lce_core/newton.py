@@ -161,16 +161,19 @@ class NewtonSolver:
         self.assemble_residual(b)
 
     def assemble_residual(self, b=None):
-        """R at the current w with the pointwise state as it is (default: into self.b)."""
+        """R at the current w with the pointwise state as it is (default: into self.b);
+        w must carry its Dirichlet values (see below)."""
         b = self.b if b is None else b
         with b.localForm() as bl:
             bl.set(0.0)
         fem_petsc.assemble_vector(b, self.residual)
-        # w, not x: SNES work vectors do not carry up-to-date ghost values
-        xw = self.w.x.petsc_vec
-        fem_petsc.apply_lifting(b, [self.jacobian], [self.bcs], x0=[xw], alpha=-1.0)
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        fem_petsc.set_bc(b, self.bcs, xw, -1.0)
+        # No lifting: `solve` gives w its Dirichlet values before the first iteration, so
+        # g - w = 0 on those dofs, the lifting term -J (g - w) vanishes (it cost 7 ms per
+        # residual on buckling-published, a Jacobian kernel on every boundary cell), and
+        # the rows set here, g - w, are 0: the increments keep the values.
+        # w, not x: SNES work vectors do not carry up-to-date ghost values.
+        fem_petsc.set_bc(b, self.bcs, self.w.x.petsc_vec, -1.0)
         return b
 
     def _jacobian(self, snes, x, A, P):

@@ -70,7 +70,7 @@ class BranchKernel:
         self.source = consts
         lib = self.lib = native.load(Path(__file__).with_name("branches.c"))
         d, i, lg = ctypes.POINTER(ctypes.c_double), ctypes.c_int, ctypes.c_long
-        lib.branch_update.argtypes = [lg, i, d, d, d, ctypes.c_double, d, d, d, ctypes.c_double, i, d, d, d, d]
+        lib.branch_update.argtypes = [lg, i, d, d, d, ctypes.c_double, d, d, d, d, d, ctypes.c_double, i, d, d, d, d]
         lib.branch_update.restype = lg
         lib.branch_tangent.argtypes = [lg, i, d, d, d, d, d, d, d, d]
         lib.branch_tangent.restype = None
@@ -145,15 +145,17 @@ class ViscousBranches:
             return
         npts = self.qd.npoints
         g = np.ascontiguousarray(self.g, dtype=np.float64)
-        # Predictor from the last tangent: the local Newton starts O(|Δg|²) off.
-        x = np.ascontiguousarray(self.Fv + np.einsum("bnag,ng->bna", self._dFv_dg, g - self._g_last))
+        # Predictor from the last tangent (in the C loop): the local Newton starts O(|Δg|²) off.
+        x = np.array(self.Fv, dtype=np.float64, order="C", copy=True)
+        g_last = np.ascontiguousarray(self._g_last, dtype=np.float64)
+        dFv_dg = np.ascontiguousarray(self._dFv_dg, dtype=np.float64)
         fvn = np.ascontiguousarray(self.Fv_n, dtype=np.float64)
         mu, c = self._branch_constants(dt)
         S, psi, D, stats = np.empty((npts, NG)), np.empty(npts), np.empty(npts), np.empty(3)
         inv_dt = 1.0 / dt if dt > 0 else 0.0
         failed = self.kernel.lib.branch_update(
-            npts, self.nb, _p(self.kernel.constants()), _p(c), _p(mu), inv_dt, _p(g), _p(fvn), _p(x),
-            LOCAL_TOL, LOCAL_MAX_IT, _p(S), _p(psi), _p(D), _p(stats),
+            npts, self.nb, _p(self.kernel.constants()), _p(c), _p(mu), inv_dt, _p(g), _p(g_last), _p(dFv_dg),
+            _p(fvn), _p(x), LOCAL_TOL, LOCAL_MAX_IT, _p(S), _p(psi), _p(D), _p(stats),
         )  # fmt: skip
         self.local_evaluations += int(stats[0])
         if failed:
