@@ -261,7 +261,7 @@ static void row(const vd *fv, const vd *fvn, const vd *gr, double c, double mu, 
     tr5(Fe, FeT);
     for (int i = 0; i < 5; ++i) x[i] = Fe[i];
     x[5] = gr[5];
-    const vd p = semisoft(x, k, dir, g, dR ? H : NULL);
+    const vd p = semisoft(x, k, dir, g, (dR || dSdg) ? H : NULL);
     const vd *Pe = g;
     vd M[5], MFv[5], t[5];
     mul5(FeT, Pe, M);

@@ -36,8 +36,10 @@ def processor() -> str:
         lines = Path("/proc/cpuinfo").read_text().splitlines()
     except OSError:
         return platform.processor()
-    keep = [ln for ln in lines if ln.startswith(("model name", "flags"))][:2]
-    return "\n".join(keep) or platform.processor()
+    # x86: model name, flags; ARM: CPU implementer, part, Features (no model name there)
+    fields = ("model name", "flags", "CPU implementer", "CPU part", "Features")
+    keep = sorted({ln.split(":", 1)[0].strip() + ":" + ln.split(":", 1)[-1] for ln in lines if ln.startswith(fields)})
+    return "\n".join(keep) or platform.processor() or platform.machine()
 
 
 def load(source: Path) -> ctypes.CDLL:
@@ -46,14 +48,14 @@ def load(source: Path) -> ctypes.CDLL:
     if source.name in _loaded:
         return _loaded[source.name]
     text = source.read_text()
-    key = hashlib.sha256(" ".join([text, *FLAGS, platform.machine(), processor()]).encode()).hexdigest()[:16]
+    cc = os.environ.get("CC") or "cc"
+    key = hashlib.sha256(" ".join([text, cc, *FLAGS, platform.machine(), processor()]).encode()).hexdigest()[:16]
     cache = cache_dir()
     so = cache / f"{source.stem}-{key}.so"
     if not so.exists():
         cache.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=cache) as tmp:
             out = Path(tmp) / so.name
-            cc = os.environ.get("CC") or "cc"
             cmd = [*shlex.split(cc), *FLAGS, str(source), "-o", str(out), "-lm"]
             try:
                 subprocess.run(cmd, check=True, capture_output=True, text=True)

@@ -145,7 +145,8 @@ class Observables:
     def reaction(self, dofs) -> float:
         """Σ of the unconstrained residual over mixed-space dofs: the reaction on them."""
         b = fem_petsc.assemble_vector(self.forms.residual)
-        b.ghostUpdate()
+        # what a rank assembled on its ghost dofs belongs to their owners
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         dofs = np.asarray(dofs)
         force = self.comm.allreduce(float(b.array[dofs[dofs < self.state.owned_size]].sum()))
         b.destroy()

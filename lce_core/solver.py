@@ -117,6 +117,8 @@ class LCESolver:
         saved_branches = None
         if branch_dt is not None and self.viscous.nb:
             saved_branches = self.viscous.save_state()
+            # g from w: after a branch switch w has moved since the last update
+            self.viscous.set_g(self.qd.evaluate(self.forms.g_expr))
             self.viscous.update(branch_dt)  # from Fv_n, the same F
         self.viscous.assemble_tangent()
         c = self.constants

@@ -6,6 +6,7 @@ import ufl
 from dolfinx import fem
 from dolfinx import mesh as dmesh
 from dolfinx.fem import petsc as fem_petsc
+from petsc4py import PETSc
 from test_solver import HomogeneousPatch, _patch_case
 
 from lce_core.cases import SETUPS
@@ -77,7 +78,7 @@ def _at_points(s, expr):
 
 def _unconstrained_residual(s):
     b = fem_petsc.assemble_vector(s.forms.residual)
-    b.ghostUpdate()
+    b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
     out = fem.Function(s.W)
     out.x.array[: s.state.owned_size] = b.array
     b.destroy()

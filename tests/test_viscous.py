@@ -93,20 +93,29 @@ def test_det_fv_drift_of_backward_euler_is_first_order_in_the_step():
     assert np.all((rates > 0.8) & (rates < 1.3)), (drift, rates)
 
 
-def test_compiled_branch_energy_equals_the_ufl_branch_energy_with_its_derivatives(point):
+@pytest.mark.parametrize(
+    "material",
+    [
+        dict(theta0=35.0, r=1.8, mu_a=0.2e6, a0=0.3, ap=0.05, m=0.7),
+        dict(theta0=-70.0, r=0.4, mu_a=0.0, a0=0.0, ap=0.0, m=0.0),  # r < 1, no semi-soft term
+        dict(theta0=165.0, r=5.0, mu_a=1.0e6, a0=0.08, ap=0.2, m=3.0),
+    ],
+)
+def test_compiled_branch_energy_equals_the_ufl_branch_energy_with_its_derivatives(material):
     """branches.c writes ψ̂ of eq 59 in closed form: its value, gradient and Hessian in
-    x = (Fe entries, θ) must be those of `MaterialModel.branch_energy` differentiated by UFL."""
+    x = (Fe entries, θ) must be those of `MaterialModel.branch_energy` differentiated by UFL
+    (41 rows: ten blocks of four lanes and a short one)."""
     import ufl
 
     from lce_core.kinematics import viscous_from_components
     from lce_core.model import MaterialModel
     from lce_core.quadrature import PointKernel, point_carrier
 
-    rows = 40
+    rows = 41
     rng = np.random.default_rng(11)
     x = np.tile([1.0, 0.0, 0.0, 1.0, 1.0, 0.0], (rows, 1)) + 0.3 * rng.uniform(-1, 1, (rows, NG))
     x[:, 5] = rng.uniform(-2.0, 2.0, rows)  # θ anywhere, also beyond ±π/2
-    case = _case(theta0=35.0, r=1.8, mu_a=0.2e6, a0=0.3, ap=0.05, m=0.7)
+    case = _case(**material)
     qd = point_carrier(rows)
     from lce_core.material import MaterialConstants
 
@@ -126,7 +135,7 @@ def test_compiled_branch_energy_equals_the_ufl_branch_energy_with_its_derivative
     compiled = BranchKernel(c).energy(x)
     scale = np.abs(reference).max(axis=0) + 1.0
     assert np.max(np.abs(compiled - reference) / scale) < 1e-12
-    assert np.abs(reference[:, 7:]).max() > 1.0  # the Hessian is not trivially small
+    assert np.abs(reference[:, 7:]).max() > 0.5  # the Hessian is not trivially small
     bad = x.copy()
     bad[:, 4] = -1.0  # det Fe < 0: no energy, NaN in every output
     assert np.all(np.isnan(BranchKernel(c).energy(bad)))
