@@ -1,4 +1,4 @@
-# Quick default sweep: every case type on coarse meshes (about 5 minutes on 2 cores).
+# Quick default sweep: every case type on coarse meshes (about 2 minutes on 2 cores).
 # config/paper.yaml holds the full sweeps behind the paper's figures.
 results: results
 ranks: 1                  # MPI ranks per simulation

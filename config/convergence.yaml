@@ -1,4 +1,4 @@
-# Quick convergence studies on coarse meshes (about 15 minutes on 2 cores):
+# Quick convergence studies on coarse meshes (about 3 minutes on 2 cores):
 #   snakemake --cores 2 --configfile config/convergence.yaml
 # Each study runs its case on the levels (coarse to fine) and writes
 # results/convergence-quick/convergence/<study>.csv (+ .units.json, .png): every
