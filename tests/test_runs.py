@@ -96,6 +96,36 @@ def test_two_ranks_reproduce_the_one_rank_history(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.mpi
+@pytest.mark.skipif(mpirun() is None, reason="no mpirun")
+def test_two_ranks_reproduce_the_one_rank_uniaxial_stress(tmp_path):
+    """The engineering stress is a reaction: a sum of residual entries that ranks assemble
+    on shared cells, so it is right in parallel only when ghost contributions reach their
+    owners."""
+    args = [
+        sys.executable,
+        "-m",
+        "lce_core.cli",
+        "run",
+        str(ROOT / "config" / "cases" / "uniaxial-paper.yaml"),
+        "--no-fields",
+        *("--set", "geometry.nx=2", "--set", "geometry.ny=8", "--set", "loading.steps=20"),  # the cut crosses the grip
+        *("--set", "loading.stretch_max=1.5"),
+    ]
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    subprocess.run(args + ["--out", str(tmp_path / "n1")], check=True, env=env, capture_output=True)
+    r = subprocess.run(
+        [mpirun(), "-n", "2"] + args + ["--out", str(tmp_path / "n2")], env=env, capture_output=True, text=True
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    h1, h2 = _history(tmp_path / "n1"), _history(tmp_path / "n2")
+    assert h2.attrs["mpi_ranks"] == 2
+    a, b = h1["engineering_stress"].values, h2["engineering_stress"].values
+    assert a[-1] > 1e5  # stretched to 1.5: a stress of order μ0
+    assert np.allclose(a, b, rtol=1e-8, atol=1e-8 * np.abs(a).max())
+
+
+@pytest.mark.slow
 def test_a_diverging_run_keeps_its_history_and_says_so(tmp_path):
     # one Newton iteration and no step cuts cannot follow the ramp
     case = load_case(CANONICAL, {"numerics.newton_max_it": 1, "numerics.max_cuts": 0, "loading.steps": 20})
