@@ -17,17 +17,15 @@ directory shared by unlike cluster nodes keeps one cache per node type).
 from __future__ import annotations
 
 import hashlib
-import os
 from pathlib import Path
 
-from .native import processor
+from .native import cache_root, processor
 
 HOST_FLAGS = ["-march=native", "-ffast-math", "-fno-finite-math-only"]
 
 
 def cache_dir() -> Path:
-    base = Path(os.getenv("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return base / "fenics" / f"host-{hashlib.sha256(processor().encode()).hexdigest()[:12]}"
+    return cache_root() / "fenics" / f"host-{hashlib.sha256(processor().encode()).hexdigest()[:12]}"
 
 
 def form_options(opt: str = "-O2") -> dict:

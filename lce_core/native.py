@@ -25,9 +25,13 @@ FLAGS = ["-O3", "-march=native", "-fno-math-errno", "-shared", "-fPIC"]
 _loaded: dict[str, ctypes.CDLL] = {}
 
 
+def cache_root() -> Path:
+    """$XDG_CACHE_HOME, else ~/.cache: where every compiled kernel of the project is kept."""
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+
+
 def cache_dir() -> Path:
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "lce_core"
+    return cache_root() / "lce_core"
 
 
 def processor() -> str:

@@ -65,22 +65,10 @@ def test_dissipation_is_nonnegative_at_every_step(canonical):
     assert np.all(D >= -1e-12 * np.abs(D).max()) and D.max() > 0
 
 
-@pytest.mark.slow
-@pytest.mark.mpi
-@pytest.mark.skipif(mpirun() is None, reason="no mpirun")
-def test_two_ranks_reproduce_the_one_rank_history(tmp_path):
-    args = [
-        sys.executable,
-        "-m",
-        "lce_core.cli",
-        "run",
-        str(CANONICAL),
-        "--no-fields",
-        "--set",
-        "loading.phi_max=5400",
-        "--set",
-        "loading.steps=90",
-    ]
+def _one_and_two_ranks(tmp_path, case, sets):
+    """Histories of one case run on one rank and under `mpirun -n 2`."""
+    args = [sys.executable, "-m", "lce_core.cli", "run", str(case), "--no-fields"]
+    args += [a for kv in sets for a in ("--set", kv)]
     env = dict(os.environ, OMP_NUM_THREADS="1")
     subprocess.run(args + ["--out", str(tmp_path / "n1")], check=True, env=env, capture_output=True)
     r = subprocess.run(
@@ -89,6 +77,14 @@ def test_two_ranks_reproduce_the_one_rank_history(tmp_path):
     assert r.returncode == 0, r.stderr[-2000:]
     h1, h2 = _history(tmp_path / "n1"), _history(tmp_path / "n2")
     assert h2.attrs["mpi_ranks"] == 2
+    return h1, h2
+
+
+@pytest.mark.slow
+@pytest.mark.mpi
+@pytest.mark.skipif(mpirun() is None, reason="no mpirun")
+def test_two_ranks_reproduce_the_one_rank_history(tmp_path):
+    h1, h2 = _one_and_two_ranks(tmp_path, CANONICAL, ["loading.phi_max=5400", "loading.steps=90"])
     for name in ("lambda1", "theta", "psi_eq", "psi_neq", "omega_elec", "min_localisation_ratio"):
         a, b = h1[name].values, h2[name].values
         assert np.allclose(a, b, rtol=1e-8, atol=1e-8 * np.abs(a).max()), name
@@ -102,24 +98,10 @@ def test_two_ranks_reproduce_the_one_rank_uniaxial_stress(tmp_path):
     """The engineering stress is a reaction: a sum of residual entries that ranks assemble
     on shared cells, so it is right in parallel only when ghost contributions reach their
     owners."""
-    args = [
-        sys.executable,
-        "-m",
-        "lce_core.cli",
-        "run",
-        str(ROOT / "config" / "cases" / "uniaxial-paper.yaml"),
-        "--no-fields",
-        *("--set", "geometry.nx=2", "--set", "geometry.ny=8", "--set", "loading.steps=20"),  # the cut crosses the grip
-        *("--set", "loading.stretch_max=1.5"),
-    ]
-    env = dict(os.environ, OMP_NUM_THREADS="1")
-    subprocess.run(args + ["--out", str(tmp_path / "n1")], check=True, env=env, capture_output=True)
-    r = subprocess.run(
-        [mpirun(), "-n", "2"] + args + ["--out", str(tmp_path / "n2")], env=env, capture_output=True, text=True
-    )
-    assert r.returncode == 0, r.stderr[-2000:]
-    h1, h2 = _history(tmp_path / "n1"), _history(tmp_path / "n2")
-    assert h2.attrs["mpi_ranks"] == 2
+    case = ROOT / "config" / "cases" / "uniaxial-paper.yaml"
+    # 2 x 8: the partition cuts the grip, so its dofs are shared by the ranks
+    sets = ["geometry.nx=2", "geometry.ny=8", "loading.steps=20", "loading.stretch_max=1.5"]
+    h1, h2 = _one_and_two_ranks(tmp_path, case, sets)
     a, b = h1["engineering_stress"].values, h2["engineering_stress"].values
     assert a[-1] > 1e5  # stretched to 1.5: a stress of order μ0
     assert np.allclose(a, b, rtol=1e-8, atol=1e-8 * np.abs(a).max())
