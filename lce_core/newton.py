@@ -23,6 +23,12 @@ from petsc4py import PETSc
 
 OPTIONS_PREFIX = "lce_"
 MAX_BACKTRACKS = 4
+MAX_CHORD_STEPS = 3  # chord iterations expected at most before a Jacobian is kept
+# MUMPS LU: AMD ordering (ICNTL(7) = 0) and column scaling (ICNTL(8) = 3). On the
+# bilayer tangents (7.7k-16k dofs, a mixed P2/P1 pattern) the automatic choices
+# factorise 1.4-1.6x slower. No scaling at all is as fast, but then MUMPS fails
+# on a three-field patch with K = 1e4 μ0 on triangles; column scaling does not.
+MUMPS_LU_ICNTL = {7: 0, 8: 3}
 Reason = PETSc.SNES.ConvergedReason
 
 
@@ -53,6 +59,7 @@ class ConvergenceRules:
     roundoff_factor: float
     stagnation_ratio: float
     stagnation_window: int
+    chord_ratio: float = 0.0
 
     @classmethod
     def from_numerics(cls, num: dict) -> "ConvergenceRules":
@@ -65,10 +72,34 @@ class ConvergenceRules:
             num["newton_roundoff_factor"],
             num["newton_stagnation_ratio"],
             num["newton_stagnation_window"],
+            num["newton_chord_ratio"],
         )
 
-    def __call__(self, it: int, norms: list) -> tuple[int, str]:
-        """(SNES reason, message) after residual number `it`; reason 0: iterate on."""
+    def keep_jacobian(self, norms: list) -> bool:
+        """Whether the next increment may reuse the factorised Jacobian (a chord step).
+
+        A chord iteration contracts |R| by about the factor the last one did (that
+        factor is C|Δw|, C the tangent's Lipschitz constant over its norm), and costs
+        a residual and a back-substitution instead of an assembly and a
+        factorisation (5-10 times less on the bilayers). So the Jacobian is kept
+        when the last iteration cut |R| by at least `chord_ratio` and, at that
+        rate, at most MAX_CHORD_STEPS more reach the tolerance. Never at the first
+        iteration of a step: each step starts from a Jacobian of its own, so a
+        step's iterates depend on its starting state only (a resumed run repeats
+        the uninterrupted one).
+        """
+        if self.chord_ratio <= 0.0 or len(norms) < 2 or not norms[-2] > 0.0:
+            return False
+        rate = norms[-1] / norms[-2]
+        if not 0.0 < rate <= self.chord_ratio:
+            return False
+        target = max(self.atol, self.rtol * norms[0])
+        return math.log(target / norms[-1]) / math.log(rate) <= MAX_CHORD_STEPS
+
+    def __call__(self, it: int, norms: list, fresh: bool = True) -> tuple[int, str]:
+        """(SNES reason, message) after residual number `it`; reason 0: iterate on.
+        `fresh`: the last increment came from a Jacobian of the current step's last
+        iterate (a chord increment converges linearly, which is no stall)."""
         r = norms[-1]
         if not math.isfinite(r):
             return Reason.DIVERGED_FUNCTION_NANORINF, "residual is not finite"
@@ -78,6 +109,7 @@ class ConvergenceRules:
             return Reason.CONVERGED_FNORM_RELATIVE, ""
         if (
             it > 1
+            and fresh
             and r >= self.stall_ratio * norms[-2]
             and (r <= self.roundoff_factor * self.atol or r <= self.stall_tol)
         ):
@@ -133,10 +165,35 @@ class NewtonSolver:
         # stol = 0: no 'converged' verdict from a short (backtracked) increment
         self.snes.setTolerances(max_it=rules.max_it, stol=0.0)
         opts = PETSc.Options()
+        # the case file's options, kept in the database until the first solve has
+        # built the factorisation (MUMPS reads its own then), and removed after it
+        self._case_options = [f"{OPTIONS_PREFIX}{k}" for k in (petsc_options or {})]
         for k, v in (petsc_options or {}).items():
             opts[f"{OPTIONS_PREFIX}{k}"] = v
         self.snes.setFromOptions()
-        self.norms, self.message, self._updated = [], "", None
+        self._set_mumps_controls(ksp)
+        self.norms, self.fresh, self.message, self._updated = [], [], "", None
+
+    def _set_mumps_controls(self, ksp):
+        """MUMPS_LU_ICNTL on the factor itself (not in the options database, where they
+        would reach every later solver of the process); options given as
+        mat_mumps_icntl_* still override them, being read at the factorisation."""
+        pc = ksp.getPC()
+        if pc.getType() != "lu" or pc.getFactorSolverType() != "mumps":
+            return
+        ksp.setOperators(self.A)
+        pc.setFactorSetUpSolverType()
+        factor = pc.getFactorMatrix()
+        for icntl, value in MUMPS_LU_ICNTL.items():
+            factor.setMumpsIcntl(icntl, value)
+
+    def _forget_case_options(self):
+        """Remove the case file's options from the database: they belong to this solver,
+        not to every later one of the process."""
+        opts = PETSc.Options()
+        for key in self._case_options:
+            opts.delValue(key)
+        self._case_options = []
 
     # -- callbacks ---------------------------------------------------------
     def _load(self, x):
@@ -177,6 +234,11 @@ class NewtonSolver:
         return b
 
     def _jacobian(self, snes, x, A, P):
+        if self.rules.keep_jacobian(self.norms):
+            # A untouched: its object state is unchanged, so the PC keeps its factors
+            self.fresh.append(False)
+            return
+        self.fresh.append(True)
         # w is x: the last residual was evaluated there (by the line search or first)
         self.before_jacobian()
         A.zeroEntries()
@@ -195,7 +257,7 @@ class NewtonSolver:
 
     def _converged(self, snes, it, norms):
         self.norms.append(float(norms[2]))
-        reason, message = self.rules(it, self.norms)
+        reason, message = self.rules(it, self.norms, fresh=not self.fresh or self.fresh[-1])
         if reason < 0 and not self.message:  # a failed pointwise update says more
             self.message = message
         return reason
@@ -203,10 +265,11 @@ class NewtonSolver:
     # -- solve ------------------------------------------------------------
     def solve(self) -> tuple[int, list]:
         """Solve from the current `w` (boundary values set first); (iterations, residual norms)."""
-        self.norms, self.message, self._updated = [], "", None
+        self.norms, self.fresh, self.message, self._updated = [], [], "", None
         fem_petsc.set_bc(self.w.x.petsc_vec, self.bcs)
         self.w.x.petsc_vec.copy(self.x)
         self.snes.solve(None, self.x)
+        self._forget_case_options()
         self._load(self.x)
         reason = self.snes.getConvergedReason()
         if reason < 0:

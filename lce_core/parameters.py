@@ -126,6 +126,14 @@ NUMERICS_FIELDS = {
         1e-300,
     ),
     "newton_stagnation_window": ("1", "iterations over which stagnation is judged", int, 1),
+    "newton_chord_ratio": (
+        "1",
+        "keep the factorised Jacobian for the next iteration (a chord step) after one that "
+        "cut the residual by at least this factor, when at that rate 3 more reach the "
+        "tolerance; 0: a new Jacobian at every iteration",
+        float,
+        0.0,
+    ),
     "petsc_options": (
         "",
         "PETSc options of the nonlinear solve, without the prefix lce_ "
@@ -241,6 +249,7 @@ _NUMERICS = {
     "newton_roundoff_factor": 1e3,
     "newton_stagnation_ratio": 0.5,
     "newton_stagnation_window": 3,
+    "newton_chord_ratio": 0.1,
     "petsc_options": {},
     "max_cuts": 8,
     "grow_after": 3,
@@ -352,6 +361,7 @@ UPPER_BOUNDS = {
     "numerics.newton_roundoff_factor": (1e6, "far above newton_atol a stall is not round-off"),
     "numerics.newton_stagnation_ratio": (1.0, "a residual that grows is not converging"),
     "numerics.newton_stagnation_window": (100, "no more than newton_max_it can matter"),
+    "numerics.newton_chord_ratio": (0.5, "a chord step that contracts by less than 1/2 costs more than a Jacobian"),
     "numerics.newton_max_it": (100, "Newton converges in a few iterations here; more only delays the step cut"),
     "numerics.max_cuts": (50, "double precision has 52 bits: a step of nominal/2^50 barely moves the time"),
     "numerics.grow_after": _STEPS,

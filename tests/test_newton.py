@@ -1,6 +1,7 @@
 """Newton's acceptance rules and the PETSc options a case file passes to SNES."""
 
 import pytest
+from petsc4py import PETSc
 
 from lce_core.newton import ConvergenceRules, Reason
 from lce_core.parameters import build_case
@@ -51,17 +52,16 @@ def test_stagnation_and_too_many_iterations_are_failures_with_a_reason():
 def test_petsc_options_of_the_case_file_reach_snes():
     from lce_core.solver import LCESolver
 
-    case = build_case(
-        {
-            "case": "freedericksz",
-            "preset": "published",
-            "geometry": {"nx": 4, "ny": 2},
-            "numerics": {"petsc_options": {"snes_linesearch_type": "bt", "snes_max_it": 7}},
-        }
-    )
-    snes = LCESolver(case).newton.snes
+    plain = {"case": "freedericksz", "preset": "published", "geometry": {"nx": 4, "ny": 2}}
+    case = build_case(plain | {"numerics": {"petsc_options": {"snes_linesearch_type": "bt", "snes_max_it": 7}}})
+    solver = LCESolver(case)
+    snes = solver.newton.snes
     assert snes.getLineSearch().getType() == "bt"
     assert snes.getTolerances()[3] == 7
+    # ... and to that solver only: after its first solve they leave the database
+    assert solver.try_step(case.duration / case.loading["steps"]) is not None
+    assert not PETSc.Options().hasName("lce_snes_max_it")
+    assert LCESolver(build_case(plain)).newton.snes.getTolerances()[3] == 12
 
 
 def test_petsc_options_must_be_a_mapping_of_values():

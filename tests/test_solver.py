@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 from dolfinx import fem
+from petsc4py import PETSc
 
 from lce_core.cases import SETUPS
 from lce_core.cases.base import Setup
@@ -95,7 +96,8 @@ def test_homogeneous_patch_matches_material_point_integration(patch_solver):
 
 @pytest.fixture(scope="module")
 def freedericksz_solver():
-    case = build_case({"case": "freedericksz", "preset": "published"})
+    # a new Jacobian at every iteration: the Newton rate judges the consistent tangent
+    case = build_case({"case": "freedericksz", "preset": "published", "numerics": {"newton_chord_ratio": 0.0}})
     return LCESolver(case)
 
 
@@ -120,3 +122,32 @@ def test_newton_converges_quadratically(freedericksz_solver):
     assert judged.sum() >= 2, r
     assert np.all(nxt[judged] <= 50.0 * prev[judged] ** 2), r
     assert r[-1] < 1e-12
+
+
+@pytest.mark.slow
+def test_chord_steps_reach_the_newton_solution_with_fewer_jacobians():
+    """Keeping the factorised Jacobian changes the iterates, not the solution: both
+    solvers meet the same residual tolerance, so their states agree to it, and the
+    chord solver assembles fewer Jacobians (iterations after the first of each step
+    reuse it while they contract fast enough)."""
+    PETSc.Log.begin()
+    factorisations = PETSc.Log.Event("MatLUFactorNum")
+    runs = {}
+    for ratio in (0.0, 0.1):
+        case = build_case({"case": "freedericksz", "preset": "published", "numerics": {"newton_chord_ratio": ratio}})
+        s = LCESolver(case)
+        dt = case.duration / 100
+        fresh, its = 0, 0
+        before = factorisations.getPerfInfo()["count"]
+        for _ in range(40):  # through the Fréedericksz transition (~4.2 kV)
+            its += s.try_step(dt)
+            fresh += sum(s.newton.fresh)
+            assert s.newton.fresh[0]  # each step starts from a Jacobian of its own
+        # a kept Jacobian is not factorised again
+        assert factorisations.getPerfInfo()["count"] - before == fresh
+        runs[ratio] = (s.state.w.x.array.copy(), fresh, its)
+    (w_newton, j_newton, it_newton), (w_chord, j_chord, it_chord) = runs[0.0], runs[0.1]
+    assert j_newton == it_newton  # chord ratio 0: a Jacobian per iteration
+    assert j_chord < 0.8 * j_newton
+    assert it_chord > it_newton  # linear, not quadratic, convergence in the chord steps
+    assert np.max(np.abs(w_chord - w_newton)) < 1e-8 * np.max(np.abs(w_newton))
