@@ -5,7 +5,9 @@ iteration, the parts of the solve: the pointwise update of the Maxwell
 branches (g at the points, local backward-Euler Newton, tangent kernel),
 residual assembly, condensation of the branch tangent, matrix assembly, and
 the MUMPS factorisation + solve. The floor it prints is one matrix assembly
-plus one factorisation + solve: what any Newton iteration on this mesh costs.
+plus one factorisation + solve: what a Newton iteration with a new Jacobian on
+this mesh costs (a chord step, numerics.newton_chord_ratio, costs a residual, a
+branch update and a back-substitution).
 
     python benchmarks/profile_newton.py config/cases/buckling-published.yaml --steps 20 \
         --set loading.phi_max=3000 loading.steps=100
@@ -66,7 +68,7 @@ def main(argv=None):
     _timed(nw, "before_jacobian", "before the Jacobian (branch tangent and its copy)", totals)
     _timed(nw, "assemble_residual", "residual assembly", totals)
     ksp = nw.snes.getKSP()
-    iters = 0
+    iters = jacobians = steps = 0
     wall = 0.0
     for _ in range(args.steps):
         t0 = time.perf_counter()
@@ -76,6 +78,8 @@ def main(argv=None):
             print(f"step failed: {solver.last_failure}")
             break
         iters += its
+        jacobians += sum(nw.fresh)
+        steps += 1
     # matrix assembly and factorisation + solve in isolation, at the last state
     A, n_rep = nw.A, 5
     b = nw.assemble_residual().copy()
@@ -98,13 +102,20 @@ def main(argv=None):
         f"{case.case} ({case.preset}) {solver.dofs} dofs, {solver.qd.npoints} points, "
         f"{vb.nb} branches, {MPI.COMM_WORLD.size} rank(s)"
     )
-    print(f"{args.steps} steps, {iters} Newton iterations, {wall:.2f} s: {per_it * 1e3:.1f} ms per iteration")
+    print(
+        f"{steps} steps, {iters} Newton iterations ({jacobians} with a new Jacobian, the rest chord "
+        f"steps), {wall:.2f} s: {per_it * 1e3:.1f} ms per iteration, {wall / max(steps, 1) * 1e3:.1f} ms per step"
+    )
     print(f"  {'part':44s} {'ms/iteration':>12s}")
     for k, v in sorted(totals.items(), key=lambda kv: -kv[1]):
         print(f"  {k:44s} {v / max(iters, 1) * 1e3:12.1f}")
     print(f"  {'matrix assembly':44s} {t_mat * 1e3:12.1f}")
     print(f"  {'MUMPS factorisation + solve':44s} {t_fact * 1e3:12.1f}")
     print(f"floor (assembly + factorisation): {floor * 1e3:.1f} ms; one iteration = {per_it / floor:.2f} x floor")
+    print(
+        f"one step = {wall / max(steps, 1) / floor:.2f} x floor "
+        f"({iters / max(steps, 1):.2f} iterations, {jacobians / max(steps, 1):.2f} Jacobians per step)"
+    )
     if args.assess:
         profile_assessment(solver, args.assess, dt, n_rep)
 

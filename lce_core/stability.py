@@ -127,6 +127,7 @@ class StabilityAnalysis:
         self._eps = None
         self._S = self._T = None
         self._dof_xy = {}
+        self.negative_modes = None  # eigenvectors of the last assessment with all_negative
 
     # ------------------------------------------------------------ set-up
     def _mass_matrix(self):
@@ -231,6 +232,8 @@ class StabilityAnalysis:
         pairs = []
         if eigen or all_negative:
             nneg, vals, pairs = self._eigen(S, all_negative)
+            if all_negative:
+                self.negative_modes = [v for lam, v in pairs if lam < 0]
         else:
             nneg = self._inertia(S)
         return Assessment(nneg - self.expected_negatives, vals, asym, [v for _, v in pairs], [lam for lam, _ in pairs])
@@ -557,14 +560,26 @@ class StabilityMonitor:
 
     def _repeated_fold(self, a: Assessment) -> bool:
         """A rise of the count after the first director fold is listed at its step without
-        bisection when every negative mode that is not one already recorded (B-overlap
-        below 1/2 with each event's mode) is a director fold: the director balance folds
+        bisection when every negative mode that is new (B-overlap below 1/2 with each
+        mode negative before the step and each event's mode) is a director fold: the
+        director balance folds
         node after node as the transition sweeps through a layer, and bisecting each
         would cost a run's worth of re-solves without telling more."""
         folds = sum(e.instability == "director-fold" for e in self.events)
         if folds < self.MAX_FOLDS:
             return False
-        known = [e.vector for e in self.events if e.vector is not None]
+        # Known: the modes negative at the last state whose negative pairs were all
+        # computed (the last rise's, a bisection's unstable end), and the events' modes.
+        # Without the former, a mode that went negative at an earlier listed fold (or
+        # one of the stable side's non-fold negatives) looked new at every later rise:
+        # each rise was bisected, and the bisection, which compares with the stable
+        # side, then found a fold (fig13_r, r = 2.3: 7 bisections, 91 s).
+        if self.analysis.negative_modes is None:  # none yet: those before the step
+            after = self.solver.save_state()
+            self.solver.restore_state(self._before)
+            self.analysis.assess(all_negative=True)
+            self.solver.restore_state(after)
+        known = self.analysis.negative_modes + [e.vector for e in self.events if e.vector is not None]
         unknown = [
             (lam, v)
             for lam, v in self.analysis.assess(all_negative=True).negative()
@@ -725,6 +740,7 @@ class StabilityMonitor:
             for e in self.events
         ]
         last = self._last
+        modes = self.analysis.negative_modes
         return {
             "events": events,
             "margin": self.margin,
@@ -732,6 +748,7 @@ class StabilityMonitor:
             "time": self.time,
             "bisection_time": self.bisection_time,
             "last": (last.unstable_count, last.eigenvalues.copy(), last.asymmetry),
+            "negative_modes": None if modes is None else [arr(v) for v in modes],
         }
 
     def restore_checkpoint(self, state: dict):
@@ -747,6 +764,8 @@ class StabilityMonitor:
         self.time, self.bisection_time = state["time"], state["bisection_time"]
         count, values, asym = state["last"]
         self._last = Assessment(count, values, asym)
+        modes = state.get("negative_modes")
+        self.analysis.negative_modes = None if modes is None else [vec(a) for a in modes]
 
     def destroy(self):
         self.analysis.destroy()
