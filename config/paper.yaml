@@ -101,7 +101,7 @@ convergence:
     levels:
       - {geometry.nx: 40, geometry.ny: 4}
       - {geometry.nx: 80, geometry.ny: 8}      # published (triangles)
-      - {geometry.nx: 160, geometry.ny: 16}    # with γ1 = 0 it diverges in the director fold near 2.7 kV
+      - {geometry.nx: 160, geometry.ny: 16}    # with γ1 = 0 its director fold (~2.7 kV) is near-singular: full Newton diverged there
     thresholds: ["rotation_reversals_kV[0]", "rotation_reversals_kV[1]", critical_kV, collapse_kV]
   buckling_mesh:
     case: config/cases/buckling-published.yaml

@@ -138,7 +138,7 @@ class StabilityAnalysis:
         m = (ufl.inner(ws[0], vs[0]) + ws[2] * vs[2]) * ufl.dx(domain=s.msh)
         full = fem_petsc.assemble_matrix(fem.form(m, jit_options=s.jit), bcs=s.bcs, diag=0.0)
         full.assemble()
-        # The mixed cell tensor gives B the whole tangent's pattern, about six times its
+        # The mixed cell tensor gives B the whole tangent's pattern, nearly five times its
         # nonzeros (u-p, u-φ, θ-φ and cross-component entries are stored zeros). Every
         # shift-invert application and every B-inner product multiplies by B, so it is
         # rebuilt from its nonzero entries only.
