@@ -11,7 +11,7 @@ from lce_core.analysis.aggregate import load_history
 from lce_core.parameters import load_case
 from lce_core.runner import EXIT_COLLAPSED, EXIT_DIVERGED, EXIT_OK, run_case
 from lce_core.solver import LCESolver
-from lce_core.stability import StabilityAnalysis
+from lce_core.stability import Assessment, CriticalPoint, StabilityAnalysis, StabilityMonitor
 
 CASES = Path(__file__).resolve().parent.parent / "config" / "cases"
 
@@ -225,3 +225,81 @@ def test_bilayer_buckling_is_located_from_the_tangent_before_the_jump(tmp_path):
     assert 3000.0 < float(ds.attrs["critical_load"]) < 4800.0
     assert ds["stability_eigenvalues"].dims == ("time", "eig")
     assert ds["unstable_count"].attrs["units"] == "1"
+
+
+class _FakeAnalysis:
+    """Negative modes in R³ by solver state: e0 a fold, e1 a global (non-fold) mode,
+    e2 a new fold; a mode is a fold when its second component is small."""
+
+    def __init__(self, solver, negatives_by_state):
+        self.solver, self.negatives_by_state = solver, negatives_by_state
+        self.negative_modes = None
+
+    def assess(self, all_negative=False):
+        vecs = self.negatives_by_state[self.solver.state]
+        self.negative_modes = list(vecs)
+        return Assessment(len(vecs), np.full(4, np.nan), 0.0, vecs, [-1.0] * len(vecs))
+
+    @staticmethod
+    def overlap(v, w):
+        return abs(v @ w) / (np.linalg.norm(v) * np.linalg.norm(w))
+
+    @staticmethod
+    def classify(v):
+        fold = abs(v[1]) < 0.5 * np.linalg.norm(v)
+        return dict(
+            instability="director-fold" if fold else "buckling",
+            mode=0 if fold else 1,
+            parity=math.nan,
+            location=(0.0, 0.0),
+            director_share=1.0 if fold else 0.0,
+            local_share=1.0,
+            mode_coefficients=np.zeros(3),
+        )
+
+
+class _FakeSolver:
+    class setup:
+        electric = False
+
+        @staticmethod
+        def load_value(t):
+            return t
+
+    def __init__(self):
+        self.state, self.t = "after", 2.0
+
+    def save_state(self):
+        return {"t": self.t, "state": self.state}
+
+    def restore_state(self, saved):
+        self.t, self.state = saved["t"], saved["state"]
+
+
+def _monitor_after_a_fold(cache):
+    """A monitor past its first (bisected) fold e0, at a rise where e2 is the new mode;
+    e1, a global mode, was already negative before the step."""
+    e0, e1, e2 = np.eye(3)
+    solver = _FakeSolver()
+    analysis = _FakeAnalysis(solver, {"before": [e0, e1], "after": [e0, e1, e2]})
+    if cache:
+        analysis.negative_modes = [e0, e1]  # from the last full assessment
+    m = object.__new__(StabilityMonitor)
+    m.solver, m.analysis, m.log = solver, analysis, lambda msg: None
+    m.events = [CriticalPoint(0.5, (0.4, 0.5), -1.0, vector=e0, **analysis.classify(e0))]
+    m._before = {"t": 1.0, "state": "before"}
+    return m, analysis
+
+
+@pytest.mark.parametrize("cache", [True, False])
+def test_a_rise_whose_only_new_mode_is_a_fold_is_listed_without_bisection(cache):
+    m, analysis = _monitor_after_a_fold(cache)
+    assert m._repeated_fold(None)  # e1 was negative before the step: only e2 is new
+    assert [e.instability for e in m.events] == ["director-fold"] * 2
+    assert m.events[-1].vector is None and m.events[-1].bracket == (1.0, 2.0)
+    assert m.solver.state == "after"  # left in the state it assessed
+    assert len(analysis.negative_modes) == 3  # the rise's modes are the next rise's known ones
+    # a new global mode is bisected
+    analysis.negatives_by_state["after"] = [np.eye(3)[0], np.array([0.0, 1.0, 1.0])]
+    analysis.negative_modes = [np.eye(3)[0]]
+    assert not m._repeated_fold(None)
