@@ -86,14 +86,17 @@ class ConvergenceRules:
         rate, at most MAX_CHORD_STEPS more reach the tolerance. Never at the first
         iteration of a step: each step starts from a Jacobian of its own, so a
         step's iterates depend on its starting state only (a resumed run repeats
-        the uninterrupted one).
+        the uninterrupted one). Nor for the last increment `max_it` allows: a chord
+        increment is never judged a stall, so it must leave room for a fresh one.
         """
-        if self.chord_ratio <= 0.0 or len(norms) < 2 or not norms[-2] > 0.0:
+        if self.chord_ratio <= 0.0 or len(norms) < 2 or len(norms) >= self.max_it - 1:
+            return False
+        target = max(self.atol, self.rtol * norms[0])
+        if not (norms[-2] > 0.0 and target > 0.0):
             return False
         rate = norms[-1] / norms[-2]
         if not 0.0 < rate <= self.chord_ratio:
             return False
-        target = max(self.atol, self.rtol * norms[0])
         return math.log(target / norms[-1]) / math.log(rate) <= MAX_CHORD_STEPS
 
     def __call__(self, it: int, norms: list, fresh: bool = True) -> tuple[int, str]:
@@ -268,8 +271,11 @@ class NewtonSolver:
         self.norms, self.fresh, self.message, self._updated = [], [], "", None
         fem_petsc.set_bc(self.w.x.petsc_vec, self.bcs)
         self.w.x.petsc_vec.copy(self.x)
-        self.snes.solve(None, self.x)
-        self._forget_case_options()
+        try:
+            self.snes.solve(None, self.x)
+        finally:
+            if any(self.fresh):  # the factorisation exists: MUMPS has read its options
+                self._forget_case_options()
         self._load(self.x)
         reason = self.snes.getConvergedReason()
         if reason < 0:
@@ -279,6 +285,7 @@ class NewtonSolver:
         return self.snes.getIterationNumber(), self.norms
 
     def destroy(self):
+        self._forget_case_options()
         self.snes.destroy()
         self.A.destroy()
         self.b.destroy()

@@ -127,7 +127,8 @@ class StabilityAnalysis:
         self._eps = None
         self._S = self._T = None
         self._dof_xy = {}
-        self.negative_modes = None  # eigenvectors of the last assessment with all_negative
+        # the negative eigenvectors of the last assessment with all_negative, and its count
+        self.negative_modes, self.negative_count = None, -1
 
     # ------------------------------------------------------------ set-up
     def _mass_matrix(self):
@@ -234,6 +235,7 @@ class StabilityAnalysis:
             nneg, vals, pairs = self._eigen(S, all_negative)
             if all_negative:
                 self.negative_modes = [v for lam, v in pairs if lam < 0]
+                self.negative_count = nneg - self.expected_negatives
         else:
             nneg = self._inertia(S)
         return Assessment(nneg - self.expected_negatives, vals, asym, [v for _, v in pairs], [lam for lam, _ in pairs])
@@ -568,18 +570,20 @@ class StabilityMonitor:
         folds = sum(e.instability == "director-fold" for e in self.events)
         if folds < self.MAX_FOLDS:
             return False
-        # Known: the modes negative at the last state whose negative pairs were all
-        # computed (the last rise's, a bisection's unstable end), and the events' modes.
-        # Without the former, a mode that went negative at an earlier listed fold (or
-        # one of the stable side's non-fold negatives) looked new at every later rise:
-        # each rise was bisected, and the bisection, which compares with the stable
-        # side, then found a fold (fig13_r, r = 2.3: 7 bisections, 91 s).
-        if self.analysis.negative_modes is None:  # none yet: those before the step
+        # Known: the modes negative before the step, and the events' modes. Without the
+        # former, a mode that went negative at an earlier listed fold (or one of the
+        # stable side's non-fold negatives) looked new at every later rise: each rise
+        # was bisected, and the bisection, which compares with the stable side, then
+        # found a fold (fig13_r, r = 2.3: 7 bisections, 40 s). The negatives of the last
+        # full assessment (the last rise's, a bisection's unstable end) stand for those
+        # before the step while the count has not changed since; else they are computed.
+        an = self.analysis
+        if an.negative_modes is None or an.negative_count != self._last.unstable_count:
             after = self.solver.save_state()
             self.solver.restore_state(self._before)
             self.analysis.assess(all_negative=True)
             self.solver.restore_state(after)
-        known = self.analysis.negative_modes + [e.vector for e in self.events if e.vector is not None]
+        known = an.negative_modes + [e.vector for e in self.events if e.vector is not None]
         unknown = [
             (lam, v)
             for lam, v in self.analysis.assess(all_negative=True).negative()
@@ -613,6 +617,7 @@ class StabilityMonitor:
         sign = s.comm.bcast(sign, root=0)
         scale = sign * self.amplitude / max(umax, 1e-300)
         s.perturb(scale * du)
+        self.analysis.negative_modes = None  # the state has left the one they belong to
         self.log(f"  stability: branch switching, critical mode added with max |u| = {self.amplitude:g} Ly")
 
     def _load_label(self, load):
@@ -749,6 +754,7 @@ class StabilityMonitor:
             "bisection_time": self.bisection_time,
             "last": (last.unstable_count, last.eigenvalues.copy(), last.asymmetry),
             "negative_modes": None if modes is None else [arr(v) for v in modes],
+            "negative_count": self.analysis.negative_count,
         }
 
     def restore_checkpoint(self, state: dict):
@@ -766,6 +772,7 @@ class StabilityMonitor:
         self._last = Assessment(count, values, asym)
         modes = state.get("negative_modes")
         self.analysis.negative_modes = None if modes is None else [vec(a) for a in modes]
+        self.analysis.negative_count = state.get("negative_count", -1)
 
     def destroy(self):
         self.analysis.destroy()

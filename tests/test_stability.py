@@ -233,11 +233,11 @@ class _FakeAnalysis:
 
     def __init__(self, solver, negatives_by_state):
         self.solver, self.negatives_by_state = solver, negatives_by_state
-        self.negative_modes = None
+        self.negative_modes, self.negative_count = None, -1
 
     def assess(self, all_negative=False):
         vecs = self.negatives_by_state[self.solver.state]
-        self.negative_modes = list(vecs)
+        self.negative_modes, self.negative_count = list(vecs), len(vecs)
         return Assessment(len(vecs), np.full(4, np.nan), 0.0, vecs, [-1.0] * len(vecs))
 
     @staticmethod
@@ -276,22 +276,28 @@ class _FakeSolver:
         self.t, self.state = saved["t"], saved["state"]
 
 
-def _monitor_after_a_fold(cache):
+def _monitor_after_a_fold(cache, before=None, after=None):
     """A monitor past its first (bisected) fold e0, at a rise where e2 is the new mode;
-    e1, a global mode, was already negative before the step."""
+    e1, a global mode, was already negative before the step. `cache`: the last full
+    assessment's negatives are those before the step (True), are from a state with
+    another count ("stale"), or there are none (False)."""
     e0, e1, e2 = np.eye(3)
+    before = [e0, e1] if before is None else before
     solver = _FakeSolver()
-    analysis = _FakeAnalysis(solver, {"before": [e0, e1], "after": [e0, e1, e2]})
-    if cache:
-        analysis.negative_modes = [e0, e1]  # from the last full assessment
+    analysis = _FakeAnalysis(solver, {"before": before, "after": [e0, e1, e2] if after is None else after})
+    if cache == "stale":
+        analysis.negative_modes, analysis.negative_count = [e0], 1
+    elif cache:
+        analysis.negative_modes, analysis.negative_count = list(before), len(before)
     m = object.__new__(StabilityMonitor)
     m.solver, m.analysis, m.log = solver, analysis, lambda msg: None
     m.events = [CriticalPoint(0.5, (0.4, 0.5), -1.0, vector=e0, **analysis.classify(e0))]
     m._before = {"t": 1.0, "state": "before"}
+    m._last = Assessment(len(before), np.full(4, np.nan), 0.0)
     return m, analysis
 
 
-@pytest.mark.parametrize("cache", [True, False])
+@pytest.mark.parametrize("cache", [True, "stale", False])
 def test_a_rise_whose_only_new_mode_is_a_fold_is_listed_without_bisection(cache):
     m, analysis = _monitor_after_a_fold(cache)
     assert m._repeated_fold(None)  # e1 was negative before the step: only e2 is new
@@ -300,6 +306,6 @@ def test_a_rise_whose_only_new_mode_is_a_fold_is_listed_without_bisection(cache)
     assert m.solver.state == "after"  # left in the state it assessed
     assert len(analysis.negative_modes) == 3  # the rise's modes are the next rise's known ones
     # a new global mode is bisected
-    analysis.negatives_by_state["after"] = [np.eye(3)[0], np.array([0.0, 1.0, 1.0])]
-    analysis.negative_modes = [np.eye(3)[0]]
+    e0 = np.eye(3)[0]
+    m, _ = _monitor_after_a_fold(cache, before=[e0], after=[e0, np.array([0.0, 1.0, 1.0])])
     assert not m._repeated_fold(None)
