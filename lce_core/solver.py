@@ -144,7 +144,7 @@ class LCESolver:
         self.state.predict(dt)
         predicted = self.state.w.x.array.copy() if self.state.rate is not None else None
         try:
-            its, norms = self.newton.solve()
+            its, norms = self._solve(dt)
         except NewtonFailure as exc:
             self.state.rollback()
             self.viscous.rollback()
@@ -156,6 +156,27 @@ class LCESolver:
         self.viscous.commit()
         self.t += dt
         return its
+
+    def _solve(self, dt):
+        """Newton from the predictor; where a solve with chord steps fails, once more
+        with a new Jacobian at every iteration. Near a singular point (a bisection
+        closing in on a critical load) a chord increment can lead the iterate
+        astray where full Newton converges; the retry makes chord steps never
+        cost a step that full Newton would take."""
+        try:
+            return self.newton.solve()
+        except NewtonFailure:
+            if all(self.newton.fresh):
+                raise
+        self.state.rollback()
+        self.viscous.rollback()
+        self.state.predict(dt)
+        rules = self.newton.rules
+        ratio, rules.chord_ratio = rules.chord_ratio, 0.0
+        try:
+            return self.newton.solve()
+        finally:
+            rules.chord_ratio = ratio
 
     def _distance(self, predicted) -> float:
         """max |w - w_predicted| over the u [Ly] and θ [rad] dofs: the local error

@@ -401,6 +401,19 @@ def load_tolerance(setup, load, rtol):
     return rtol * abs(load - 1.0)
 
 
+def _step_to_mid_load(solver, start, span, max_parts=4) -> bool:
+    """From the saved state `start`, reach its load + span in one step, else in 2 or 4
+    (near a critical load Newton converges or stagnates on differences of round-off;
+    a shorter step from a closer predictor is the cheap second chance)."""
+    parts = 1
+    while parts <= max_parts:
+        solver.restore_state(start)
+        if all(solver.try_step(span / parts) is not None for _ in range(parts)):
+            return True
+        parts *= 2
+    return False
+
+
 def locate_critical(
     solver, stability, stable, unstable, count_stable, rtol=2e-3, log=lambda m: None, max_bisections=30
 ):
@@ -416,9 +429,7 @@ def locate_critical(
         l_lo, l_hi = setup.load_value(lo["t"]), setup.load_value(hi["t"])
         if abs(l_hi - l_lo) <= load_tolerance(setup, l_hi, rtol):
             break
-        solver.restore_state(lo)
-        its = solver.try_step(0.5 * (hi["t"] - lo["t"]))
-        if its is None:  # no equilibrium at the mid-load: keep the bracket
+        if not _step_to_mid_load(solver, lo, 0.5 * (hi["t"] - lo["t"])):  # keep the bracket
             log(f"  stability: bisection step failed ({solver.last_failure}); bracket kept")
             break
         a = stability.assess(eigen=False)

@@ -151,3 +151,33 @@ def test_chord_steps_reach_the_newton_solution_with_fewer_jacobians():
     assert j_chord < 0.8 * j_newton
     assert it_chord > it_newton  # linear, not quadratic, convergence in the chord steps
     assert np.max(np.abs(w_chord - w_newton)) < 1e-8 * np.max(np.abs(w_newton))
+
+
+def test_a_failed_solve_with_chord_steps_is_retried_with_full_newton(freedericksz_solver, monkeypatch):
+    """A chord step must never cost a step that full Newton would take: where a solve
+    that kept its Jacobian fails, the same step is solved again with a new Jacobian at
+    every iteration; a solve that used none fails at once."""
+    from lce_core.newton import NewtonFailure
+
+    s = freedericksz_solver
+    nw = s.newton
+    calls = []
+
+    def solve(chord_used):
+        calls.append(nw.rules.chord_ratio)
+        if len(calls) == 1:
+            nw.fresh = [True, not chord_used]
+            raise NewtonFailure("stagnated")
+        nw.fresh = [True]
+        return 1, [1.0, 1e-12]
+
+    nw.rules.chord_ratio = 0.1
+    for chord_used, expected in ((True, [0.1, 0.0]), (False, [0.1])):
+        calls.clear()
+        monkeypatch.setattr(nw, "solve", lambda c=chord_used: solve(c))
+        t = s.t
+        its = s.try_step(1e-3)
+        assert calls == expected
+        assert (its == 1) == chord_used and s.t == (t + 1e-3 if chord_used else t)
+        assert nw.rules.chord_ratio == 0.1  # restored after the retry
+    nw.rules.chord_ratio = 0.0

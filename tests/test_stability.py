@@ -309,3 +309,27 @@ def test_a_rise_whose_only_new_mode_is_a_fold_is_listed_without_bisection(cache)
     e0 = np.eye(3)[0]
     m, _ = _monitor_after_a_fold(cache, before=[e0], after=[e0, np.array([0.0, 1.0, 1.0])])
     assert not m._repeated_fold(None)
+
+
+def test_a_failed_bisection_step_is_retried_in_two_and_four_parts():
+    from lce_core.stability import _step_to_mid_load
+
+    class Solver:
+        def __init__(self, longest):
+            self.longest, self.t, self.steps = longest, 0.0, []
+
+        def restore_state(self, saved):
+            self.t = saved["t"]
+
+        def try_step(self, dt):
+            if dt > self.longest:
+                return None
+            self.steps.append(dt)
+            self.t += dt
+            return 1
+
+    s = Solver(longest=0.3)  # only a quarter of the span converges
+    assert _step_to_mid_load(s, {"t": 1.0}, 1.0)
+    assert s.steps == [0.25] * 4 and s.t == pytest.approx(2.0)  # from the start, not from a failed try
+    s = Solver(longest=0.1)
+    assert not _step_to_mid_load(s, {"t": 1.0}, 1.0)
