@@ -575,9 +575,9 @@ class StabilityMonitor:
         """A rise of the count after the first director fold is listed at its step without
         bisection when every negative mode that is new (B-overlap below 1/2 with each
         mode negative before the step and each event's mode) is a director fold: the
-        director balance folds
-        node after node as the transition sweeps through a layer, and bisecting each
-        would cost a run's worth of re-solves without telling more."""
+        director balance folds node after node as the transition sweeps through a
+        layer, and bisecting each would cost a run's worth of re-solves without telling
+        more."""
         folds = sum(e.instability == "director-fold" for e in self.events)
         if folds < self.MAX_FOLDS:
             return False
@@ -592,15 +592,15 @@ class StabilityMonitor:
         if an.negative_modes is None or an.negative_count != self._last.unstable_count:
             after = self.solver.save_state()
             self.solver.restore_state(self._before)
-            self.analysis.assess(all_negative=True)
+            an.assess(all_negative=True)
             self.solver.restore_state(after)
         known = an.negative_modes + [e.vector for e in self.events if e.vector is not None]
         unknown = [
             (lam, v)
-            for lam, v in self.analysis.assess(all_negative=True).negative()
-            if max((self.analysis.overlap(v, w) for w in known), default=0.0) < 0.5
+            for lam, v in an.assess(all_negative=True).negative()
+            if max((an.overlap(v, w) for w in known), default=0.0) < 0.5
         ]
-        infos = [(lam, self.analysis.classify(v)) for lam, v in unknown]
+        infos = [(lam, an.classify(v)) for lam, v in unknown]
         if any(info["instability"] != "director-fold" for _, info in infos):
             return False
         if infos:
