@@ -1,10 +1,13 @@
-# Quick convergence studies on coarse meshes (about 3 minutes on 2 cores):
+# Quick convergence studies and a formulation comparison on coarse meshes (about
+# 5 minutes on 2 cores):
 #   snakemake --cores 2 --configfile config/convergence.yaml
 # Each study runs its case on the levels (coarse to fine) and writes
 # results/convergence-quick/convergence/<study>.csv (+ .units.json, .png): every
 # threshold per level, its relative change, the observed order p from the three
-# finest levels and the Richardson-extrapolated value. config/paper.yaml holds
-# the studies on the published meshes.
+# finest levels and the Richardson-extrapolated value. The comparison writes
+# results/convergence-quick/comparisons/<name>.csv (+ .units.json, .png): the
+# curve gaps of each run from the reference run and each run's localisation
+# record. config/paper.yaml holds the studies on the published meshes.
 results: results/convergence-quick
 ranks: 1
 voltage_points: 121
@@ -48,3 +51,21 @@ convergence:
       - {geometry.nx: 80, geometry.ny: 8}
       # 20 x 2 buckles first in mode 2 (5.02 kV from the tangent): not yet in the asymptotic range
     thresholds: [buckling_critical_kV, critical_kV, critical_mode, collapse_kV]
+
+comparisons:
+  bending_formulations:
+    # two-field against three-field on coarse quadrilaterals (75 V steps), against
+    # three-field on the finest; γ1 = 1000 Pa·s carries every level through the director fold
+    case: config/cases/bending-published.yaml
+    set: {geometry.cell: quadrilateral, material.rotational_viscosity: 1000.0, loading.phi_max: 4500.0,
+          loading.steps: 60, numerics.stability: "off"}
+    runs:
+      two-field-40x4: {numerics.formulation: two-field, geometry.nx: 40, geometry.ny: 4}
+      three-field-40x4: {numerics.formulation: three-field, geometry.nx: 40, geometry.ny: 4}
+      two-field-80x8: {numerics.formulation: two-field}
+      three-field-80x8: {numerics.formulation: three-field}
+      two-field-160x16: {numerics.formulation: two-field, geometry.nx: 160, geometry.ny: 16}
+      three-field-160x16: {numerics.formulation: three-field, geometry.nx: 160, geometry.ny: 16}
+    reference: three-field-160x16
+    curves: [tip_rotation, theta, lambda1]
+    up_to: [2.5, 3.0, 3.5, 4.0, 4.5]

@@ -118,3 +118,22 @@ convergence:
       - {geometry.nx: 140, geometry.ny: 10}    # the shipped mesh (the paper's: 126 x 9)
       - {geometry.nx: 210, geometry.ny: 15}
     thresholds: [critical_kV, critical_mode, buckling_critical_kV, buckling_mode, collapse_kV]
+
+# Curve comparisons (workflow/rules/comparison.smk): the two volumetric
+# formulations on the published bending mesh and two refinements, against
+# three-field on the finest. γ1 = 1000 Pa·s (a director viscosity, as in the
+# buckling cases) so that every level passes the director fold near 2.7 kV.
+comparisons:
+  bending_formulations:
+    case: config/cases/bending-published.yaml
+    set: {material.rotational_viscosity: 1000.0, loading.phi_max: 4500.0, loading.steps: 150, numerics.stability: "off"}
+    runs:
+      two-field-80x8: {numerics.formulation: two-field}            # published mesh
+      three-field-80x8: {numerics.formulation: three-field}
+      two-field-160x16: {numerics.formulation: two-field, geometry.nx: 160, geometry.ny: 16}
+      three-field-160x16: {numerics.formulation: three-field, geometry.nx: 160, geometry.ny: 16}
+      two-field-320x32: {numerics.formulation: two-field, geometry.nx: 320, geometry.ny: 32}
+      three-field-320x32: {numerics.formulation: three-field, geometry.nx: 320, geometry.ny: 32}
+    reference: three-field-320x32
+    curves: [tip_rotation, theta, lambda1]
+    up_to: [2.5, 3.0, 3.5, 4.0, 4.5]

@@ -34,6 +34,16 @@ def expand(sweep: dict) -> list[dict]:
     return runs
 
 
+def one_run_sweep(case: str, fixed: dict | None, overrides: dict) -> dict:
+    """A sweep of exactly one run: `overrides` as a grid of one value each (so the run id
+    names them, e.g. `nx~40__ny~4`) on top of the `fixed` overrides. Convergence levels
+    and the runs of a comparison are sweeps of this kind."""
+    sweep = {"case": case, "grid": {k: [v] for k, v in overrides.items()}}
+    if fixed:
+        sweep["set"] = dict(fixed)
+    return sweep
+
+
 def run_table(config: dict) -> dict:
     """{sweep: {run id: run}} for every sweep of a workflow config."""
     return {name: {r["id"]: r for r in expand(sw)} for name, sw in config["sweeps"].items()}

@@ -57,6 +57,8 @@ def _describe(err: jsonschema.ValidationError) -> str:
         return f"{where} must be {_TYPES.get(err.validator_value, err.validator_value)}{desc}{got}"
     if kind in ("minimum", "maximum"):
         return f"{where} must {_range(schema)}{desc}{got}"
+    if kind == "exclusiveMinimum":
+        return f"{where} must be > {err.validator_value}{desc}{got}"
     if kind == "enum":
         return f"{where} must be one of {', '.join(map(str, err.validator_value))}{desc}{got}"
     if kind == "pattern":

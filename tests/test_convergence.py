@@ -190,14 +190,15 @@ def test_the_quick_study_plans_its_levels_and_one_convergence_job_per_study():
     r = _dry("--configfile", "config/convergence.yaml")
     assert r.returncode == 0, r.stderr[-2000:]
     cfg = _quick()
-    # 12 levels, one shared by the two Fréedericksz studies: 11 simulations
+    # 12 levels, one shared by the two Fréedericksz studies: 11 simulations; 6 compared runs
     assert _jobs(r.stdout) == {
-        "simulate": 11,
-        "aggregate": 12,
+        "simulate": 11 + 6,
+        "aggregate": 12 + 6,
         "convergence": len(cfg["convergence"]),
+        "comparison": 1,
         "thresholds": 1,
         "all": 1,
-        "total": 29,
+        "total": 29 + 13,
     }
     for study in cfg["convergence"]:
         assert f"results/convergence-quick/convergence/{study}.csv" in r.stdout

@@ -50,7 +50,7 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import brentq
 
-from ..sweeps import expand
+from ..sweeps import expand, one_run_sweep
 from .columns import status_kind, unit
 
 # Thresholds a study can follow: the columns of the threshold table
@@ -241,10 +241,7 @@ def threshold_unit(name: str, case: str = "") -> str:
 
 # ------------------------------------------------------------------ workflow config
 def _level_sweep(study: dict, level: dict) -> dict:
-    sweep = {"case": study["case"], "grid": {k: [v] for k, v in level.items()}}
-    if study.get("set"):
-        sweep["set"] = dict(study["set"])
-    return sweep
+    return one_run_sweep(study["case"], study.get("set"), level)
 
 
 def level_ids(study: dict) -> list[str]:

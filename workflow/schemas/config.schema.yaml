@@ -7,10 +7,11 @@ description: >-
 type: object
 additionalProperties: false
 required: [results, ranks, voltage_points, figures]
-# a study has sweeps, convergence studies, or both
+# a study has sweeps, convergence studies, comparisons, or any of them together
 anyOf:
   - required: [sweeps]
   - required: [convergence]
+  - required: [comparisons]
 properties:
   results:
     type: string
@@ -104,6 +105,44 @@ properties:
           type: string
           description: figure title
           default: ""
+  comparisons:
+    type: object
+    description: "curve comparisons (workflow/rules/comparison.smk): name -> comparison"
+    minProperties: 1
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      required: [case, runs, reference, curves, up_to]
+      properties:
+        case: {type: string, pattern: "\\.ya?ml$", description: case file of every run}
+        set: {type: object, default: {}, description: "fixed overrides, section.key: value, for every run"}
+        runs:
+          type: object
+          minProperties: 2
+          propertyNames: {pattern: "^[A-Za-z0-9_.-]+$"}
+          additionalProperties:
+            type: object
+            description: "overrides of one run, section.key: value ({}: the case with `set` only)"
+          description: "label -> overrides; labels name the rows of the table (letters, digits, _ . -)"
+        reference:
+          type: string
+          description: label of the run the others are measured against
+        curves:
+          type: array
+          minItems: 1
+          items: {type: string, enum: [lambda1, theta, principal_stretch, tip_rotation, engineering_stress, midline_amplitude]}
+          description: history variables to compare
+        up_to:
+          type: array
+          minItems: 1
+          items: {type: number, exclusiveMinimum: 0}
+          description: "loads up to which the curves are compared [kV; the stretch for a mechanical case]"
+        localisation_ratio:
+          type: number
+          exclusiveMinimum: 0
+          maximum: 1
+          default: 0.95
+          description: "ρ (det F at a point / its cell's mean) below which a run counts as localised"
   regression:
     type: object
     additionalProperties: false
