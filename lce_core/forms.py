@@ -24,13 +24,16 @@ isochoric part the elastic energies see: F̄33 = J̃^{-1/3} instead of
 J^{-1/3}, so a point of a cell can no longer trade det F for out-of-plane
 shape at no volumetric cost.
 
-The Maxwell branches, the Kelvin-Voigt damping and the inertia stay on F
-(`branch_arguments`). That is a known inconsistency: a branch sees the
-isochoric part of F Fv⁻¹ with J^{-1/3} at the point, the equilibrium
-branch J̃^{-1/3}. Giving the branches F̃ as well was tried on the published
-buckling case: its tangent then showed no critical point up to 4.42 kV
-(two-field: 3.79 kV) and Newton stagnated there at every step size, so the
-branch update with F̃ is not used until that is understood.
+The Maxwell branches see F̃ too (`branch_arguments`): a branch's energy is
+ψ_neq(F̃ Fv⁻¹, θ), so its elastic part has the isochoric factor J̃^{-1/3} of the
+equilibrium branch and a point cannot relax a branch by thinning inside its
+cell either. The branches enter as a stress S = ∂ψ_neq/∂g and a condensed
+tangent A at the points, g = (F̃11, F̃12, F̃21, F̃22, F̃33, θ); since F̃ is not
+linear in (u, J̃), the consistent tangent of ∫ S·δg is A[dg]·δg + S·d(δg)[dw],
+and the second term, zero in two-field (g linear in u), is what makes Newton
+quadratic and the stability tangent exact here. The Kelvin-Voigt damping and
+the inertia stay on F: they are rates of the motion, not energies of the
+volume.
 """
 
 from __future__ import annotations
@@ -83,22 +86,25 @@ class Forms:
             R += ufl.diff(model.rotational_potential(rate), rate) * ufl.split(v)[2] * dx
         g = self.branch_arguments()
         J = ufl.derivative(R, w, dw)
-        R += ufl.inner(branches.stress, ufl.derivative(g, w, v)) * dx
-        J += ufl.inner(branches.tangent * ufl.derivative(g, w, dw), ufl.derivative(g, w, v)) * dx
+        dg = ufl.derivative(g, w, v)
+        R += ufl.inner(branches.stress, dg) * dx
+        J += ufl.inner(branches.tangent * ufl.derivative(g, w, dw), dg) * dx
+        if Jt is not None:  # g(F̃) is nonlinear in w: S also meets the second variation of g
+            J += ufl.inner(branches.stress, ufl.derivative(dg, w, dw)) * dx
         t0 = time.perf_counter()
         self.residual = fem.form(R, jit_options=jit)
         self.jacobian = fem.form(J, jit_options=jit)
         self.g_expr = qd.expression(g, jit)
         self.energy_expr = self._energy_expression(terms, F, jit)
         self.jt_expr = None if Jt is None else qd.expression(Jt, jit)  # J̃ at the points (three-field)
+        # det F at the points: from g in two-field; in three-field g holds F̃, whose det is J̃
+        self.det_f_expr = None if Jt is None else qd.expression(ufl.det(F), jit)
         self.compile_time = time.perf_counter() - t0
 
     def branch_arguments(self, w=None):
-        """g = (F11, F12, F21, F22, F33, θ), the arguments of the branch energies, from F
-        in both formulations (see the module notes); `min_jacobian` reads det F at the
-        points from g.
-        """
-        F = self.state.deformation_gradient(w)
+        """g = (F11, F12, F21, F22, F33, θ), the arguments of the branch energies: from F
+        in two-field, from F̃ in three-field (see the module notes)."""
+        F = self.state.modified_deformation_gradient(w) if self.Jt is not None else self.state.deformation_gradient(w)
         theta = self.state.split(w)[2]
         return ufl.as_vector([F[0, 0], F[0, 1], F[1, 0], F[1, 1], F[2, 2], theta])
 

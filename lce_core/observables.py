@@ -53,9 +53,9 @@ class Observables:
 
     def min_jacobian(self, volume_ratio=False):
         """Global (min J, nondimensional centre of its cell) over the quadrature points,
-        from the branch arguments g of the last pointwise update; with `volume_ratio`
-        also J̃ at that point (three-field; NaN in the two-field formulation)."""
-        J = block_det(self.branches.g)
+        of the last pointwise update; with `volume_ratio` also J̃ at that point
+        (three-field; NaN in the two-field formulation)."""
+        J = self.point_jacobians()
         local = (math.inf, np.full(2, np.nan), math.nan)
         if J.size:
             i = int(np.argmin(J))
@@ -63,6 +63,14 @@ class Observables:
             local = (float(J[i]), self._cell_centre(i), math.nan if Jt is None else float(Jt[i]))
         out = min(self.comm.allgather(local), key=lambda item: item[0])
         return out if volume_ratio else out[:2]
+
+    def point_jacobians(self):
+        """det F at the owned quadrature points: from the branch arguments g of the last
+        pointwise update in two-field, where g holds F; in three-field g holds F̃
+        (det F̃ = J̃), so det F is evaluated from the iterate."""
+        if self.forms.det_f_expr is None:
+            return block_det(self.branches.g)
+        return self.qd.evaluate(self.forms.det_f_expr).reshape(-1)
 
     def localisation(self):
         """Global (min ρ, nondimensional centre of its cell, whether the cell has a facet on
@@ -77,7 +85,7 @@ class Observables:
         alike. A cell whose mean is not positive has collapsed: ρ = 0 there.
         """
         nq = len(self.qd.points)
-        J = block_det(self.branches.g).reshape(-1, nq)
+        J = self.point_jacobians().reshape(-1, nq)
         local = (math.inf, np.full(2, np.nan), False)
         if J.size:
             w = self._measure.reshape(-1, nq)

@@ -11,6 +11,7 @@ from test_solver import HomogeneousPatch, _patch_case
 
 from lce_core.cases import SETUPS
 from lce_core.kinematics import gradient3, modified_deformation_gradient
+from lce_core.parameters import build_case
 from lce_core.solver import LCESolver
 
 E_R = 0.6  # uniform nominal field of the charged patch, units of sqrt(μ0/ε_a)
@@ -96,13 +97,16 @@ def patch_pair(request, patch_setups):
 
 
 def _volumetric_derivative(s):
-    """∂(ψ_eq + ψ_anis + ψ_Frank + Ω)(F̃)/∂J̃ at the points of a three-field solver: the part
-    of the volumetric stress that the three-field p does not carry (p3 = p2 - this)."""
+    """∂(ψ_eq + ψ_anis + ψ_Frank + Ω + ψ_neq)(F̃)/∂J̃ at the points of a three-field solver:
+    the part of the volumetric stress that the three-field p does not carry (p3 = p2 -
+    this). The branches' part is S·∂g/∂J̃, g = (F̃11, F̃12, F̃21, F̃22, F̃33, θ), with S
+    their stress at the last pointwise update."""
     _, _, theta, phi, _ = s.state.split()
     Jt = ufl.variable(s.state.volume_ratio())
     Ft = modified_deformation_gradient(s.state.deformation_gradient(), Jt, plane_strain=not s.state.plane_stress)
     terms = s.forms.model.equilibrium_terms(Ft, theta, gradient3(ufl.grad(theta)), -gradient3(ufl.grad(phi)))
-    return _at_points(s, ufl.diff(sum(terms.values()), Jt))
+    g = ufl.as_vector([Ft[0, 0], Ft[0, 1], Ft[1, 0], Ft[1, 1], Ft[2, 2], theta])
+    return _at_points(s, ufl.diff(sum(terms.values()), Jt) + ufl.inner(s.viscous.stress, ufl.diff(g, Jt)))
 
 
 @pytest.mark.slow
@@ -144,6 +148,7 @@ def test_patch_stresses_and_torques_are_the_same_off_equilibrium(patch_pair):
     for s in (two, three):
         s.state.w.x.array[s.theta_map] += 0.2
         s.state.w.x.scatter_forward()
+        s.update_constitutive()  # the branch stress at the new θ enters ∂ψ/∂J̃
     p2 = _at_points(two, two.state.split()[1])
     target = float(np.mean(p2)) + 0.05
     assert np.ptp(p2) < 1e-10  # uniform: one value to shift
@@ -318,3 +323,50 @@ def test_localisation_ratio_is_det_F_over_the_mean_of_its_cell(distorted):
         if s.msh.basix_cell().name == "quadrilateral":
             assert int(boundary_cells.sum()) == 12
         assert np.array_equal(s.observe._on_boundary, boundary_cells)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("formulation", ["two-field", "three-field"])
+def test_the_tangent_with_maxwell_branches_is_the_derivative_of_the_residual(formulation):
+    """J·δw against central differences of R with the branches updated at each state.
+
+    In three-field the branches see F̃, which is nonlinear in (u, J̃): without the
+    stress's term S·d(δg) the tangent is 5 % off here; with it the differences
+    agree to round-off and truncation (about 1e-9)."""
+    case = build_case(
+        {
+            "case": "freedericksz",
+            "preset": "published",
+            "geometry": {"nx": 4, "ny": 2},
+            "numerics": {"formulation": formulation, "inertia": False},
+            "loading": {"steps": 50},
+        }
+    )
+    s = LCESolver(case)
+    dt = case.duration / 50
+    for _ in range(20):  # 4.8 kV, in the transition: the branches carry stress
+        assert s.try_step(dt) is not None
+    w = s.state.w
+    w0 = w.x.array.copy()
+    d = np.random.default_rng(1).standard_normal(w0.size) * 1e-2
+
+    def residual(x):
+        w.x.array[:] = x
+        w.x.scatter_forward()
+        s.update_constitutive(dt)  # from the committed Fv, as every Newton iterate
+        b = fem_petsc.assemble_vector(s.forms.residual)
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        out = b.array.copy()
+        b.destroy()
+        return out
+
+    residual(w0)
+    s.viscous.assemble_tangent()
+    A = fem_petsc.assemble_matrix(s.forms.jacobian)
+    A.assemble()
+    x, y = A.createVecs()
+    x.array[:] = d
+    A.mult(x, y)
+    eps = 1e-4
+    fd = (residual(w0 + eps * d) - residual(w0 - eps * d)) / (2 * eps)
+    assert np.linalg.norm(fd - y.array) <= 1e-7 * np.linalg.norm(y.array)
