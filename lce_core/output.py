@@ -61,6 +61,12 @@ class Logger:
                 self.file.write(msg + "\n")
                 self.file.flush()
 
+    def file_only(self, msg: str):
+        """Append to run.log without printing (a traceback behind a one-line status)."""
+        if self.comm.rank == 0 and self.file:
+            self.file.write(msg + ("" if msg.endswith("\n") else "\n"))
+            self.file.flush()
+
     def close(self):
         if self.file:
             self.file.close()

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import sys
 import time
+import traceback
 from pathlib import Path
 
 import numpy as np
@@ -204,6 +205,7 @@ def run_case(
         status, code = f"failed: {type(exc).__name__}: {exc}", EXIT_FAILED
         ended = False  # e.g. out of memory: the checkpoint lets it resume once fixed
         log(f"run ended: {status}")
+        log.file_only(traceback.format_exc())  # the cause, for run.log
         if comm.size > 1:
             # An error on one rank would leave the others waiting in a collective;
             # the history flushed so far stays on disk.

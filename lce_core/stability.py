@@ -182,8 +182,11 @@ class StabilityAnalysis:
         # ICNTL(13) = 1: no ScaLAPACK root, so MUMPS reports the inertia of the whole
         # factor; ICNTL(24) = 1: detect null pivots at a singular (critical) state;
         # AMD ordering and diagonal scaling (ICNTL(7) = 0, ICNTL(8) = 1): 1.3-1.6x
-        # faster than the automatic choices on the bilayers (as for Newton's LU).
-        for icntl, value in ((13, 1), (24, 1), (7, 0), (8, 1)):
+        # faster than the automatic choices on the bilayers (as for Newton's LU);
+        # ICNTL(14) = 100: twice the estimated workspace, since the LDLᵀ of a
+        # saddle-point tangent delays pivots beyond MUMPS's estimate (INFOG(1) = -9
+        # on three-field bending-published with the default 20 %).
+        for icntl, value in ((13, 1), (24, 1), (7, 0), (8, 1), (14, 100)):
             opts[f"{prefix}mat_mumps_icntl_{icntl}"] = value
 
     def _cholesky(self, ksp, prefix):

@@ -175,6 +175,7 @@ def test_classification_tells_folds_and_localised_modes_from_global_ones():
     [
         ("freedericksz-published.yaml", {}),
         ("bending-published.yaml", {"geometry.nx": 10, "geometry.ny": 2}),
+        ("bending-published.yaml", {}),  # published mesh: its LDLᵀ needs more than MUMPS's workspace estimate
         ("buckling-published.yaml", {"geometry.nx": 10, "geometry.ny": 2}),
         ("uniaxial-paper.yaml", {"geometry.nx": 4, "geometry.ny": 2}),
         ("euler-strip.yaml", {"geometry.nx": 20, "geometry.ny": 2}),
