@@ -146,7 +146,7 @@ def run_case(
                     try:
                         dt_next = control.failed(solver.t, dt_try)
                     except StepFloor:
-                        raise _Diverged(solver) from None
+                        raise _Diverged(solver, stability, dt_nom) from None
                     log(f"  step {step + 1}: {solver.last_failure}; halving dt to {dt_next:.3e} s")
                     dt_try = dt_next
                     continue
@@ -225,11 +225,20 @@ def run_case(
 
 
 class _Diverged(Exception):
-    def __init__(self, solver):
-        super().__init__(
-            f"diverged at {_load_label(solver, solver.setup.load_value(solver.t + 0.0))} "
-            f"(t = {solver.t:.4g} s): {solver.last_failure}"
-        )
+    """Newton failed at the smallest step. When the stability analysis named an
+    instability within the last two nominal steps, the status says so: that is
+    most likely why no nearby equilibrium was found."""
+
+    RECENT_STEPS = 2
+
+    def __init__(self, solver, stability=None, dt_nom=0.0):
+        now = solver.setup.load_value(solver.t)
+        text = f"diverged at {_load_label(solver, now)} (t = {solver.t:.4g} s): {solver.last_failure}"
+        reach = self.RECENT_STEPS * abs(solver.setup.load_value(solver.t + dt_nom) - now)
+        recent = [e for e in (stability.events if stability else []) if abs(now - e.load) <= reach]
+        if recent:
+            text += f"; {_event_text(solver, recent[-1])} named by the stability analysis just before"
+        super().__init__(text)
 
 
 class _Collapsed(Exception):
@@ -245,13 +254,18 @@ def _check_stop(solver, stability):
     e = stability.stop_event
     if e is None:
         return
-    mode = f" mode {e.mode}" if e.mode else ""
-    x, y = np.asarray(e.location, dtype=float) * solver.scales.length * 1e3
     raise _Unstable(
-        f"unstable at {_load_label(solver, e.load)} (numerics.stop_at = {stability.stop_at}): {e.instability}{mode}, "
-        f"eigenvalue {e.eigenvalue:.3e}, largest amplitude near (x, y) = ({x:.4f}, {y:.4f}) mm; "
-        f"step ended at {_load_label(solver, solver.setup.load_value(solver.t))}"
+        f"unstable at {_load_label(solver, e.load)} (numerics.stop_at = {stability.stop_at}): "
+        f"{_event_text(solver, e, load=False)}; step ended at {_load_label(solver, solver.setup.load_value(solver.t))}"
     )
+
+
+def _event_text(solver, e, load=True):
+    """`buckling mode 1 [at φ = … V], eigenvalue …, largest amplitude near (x, y) = (…) mm`."""
+    mode = f" mode {e.mode}" if e.mode else ""
+    at = f" at {_load_label(solver, e.load)}" if load else ""
+    x, y = np.asarray(e.location, dtype=float) * solver.scales.length * 1e3
+    return f"{e.instability}{mode}{at}, eigenvalue {e.eigenvalue:.3e}, largest amplitude near (x, y) = ({x:.4f}, {y:.4f}) mm"
 
 
 def _check_localisation(solver, rho_min, rho_recorded):
