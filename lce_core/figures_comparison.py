@@ -8,14 +8,13 @@ curve no longer describes the material.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from .analysis.comparison import LOCALISATION, load_values  # noqa: E402
+from .plotting import write_png  # noqa: E402
 
 
 def comparison_figure(labels, histories, reference: str, curves, up_to, ratio: float, out, title: str = ""):
@@ -42,10 +41,4 @@ def comparison_figure(labels, histories, reference: str, curves, up_to, ratio: f
     line = axes[0][-1].axhline(ratio, color="C3", ls="--", lw=0.8, label=f"ρ = {ratio:g}")
     axes[0][-1].legend(handles=[line], fontsize="x-small")
     axes[0][0].legend(fontsize="x-small")
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=150)
-    plt.close(fig)
+    write_png(fig, out, title)

@@ -8,13 +8,14 @@ with a line of the observed slope p through the finest level.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
+from .plotting import write_png  # noqa: E402
 
 MEASURE_LABELS = {"h": "mean cell size h [m]", "dt": r"time step $\Delta t$ [s]"}
 
@@ -58,10 +59,4 @@ def convergence_figure(table, measure: str, out, title: str = ""):
         _values_panel(ax_v, d, measure, name, d["unit"].iloc[0], ext)
         _error_panel(ax_e, d, measure, ext, order, note)
         ax_e.set_title(f"p = {order:.2f}" if math.isfinite(order) else note, fontsize="small")
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=150)
-    plt.close(fig)
+    write_png(fig, out, title)

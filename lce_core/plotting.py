@@ -11,6 +11,17 @@ import matplotlib.pyplot as plt  # noqa: E402
 import xarray as xr  # noqa: E402
 
 
+def write_png(fig, out, title: str = ""):
+    """Title (if any), tight layout, `out` as PNG at 150 dpi (its directory created); closes `fig`."""
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=150)
+    plt.close(fig)
+
+
 def plot_histories(dirs, out, labels=None):
     """Two panels: φ [kV] against λ1 and against θ [deg] for each run directory."""
     fig, axes = plt.subplots(1, 2, figsize=(9, 4), sharey=True)
@@ -27,7 +38,4 @@ def plot_histories(dirs, out, labels=None):
     for ax in axes:
         ax.grid(alpha=0.3)
     axes[1].legend(fontsize=8)
-    fig.tight_layout()
-    Path(out).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=150)
-    plt.close(fig)
+    write_png(fig, out)

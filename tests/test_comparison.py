@@ -82,6 +82,17 @@ def test_the_table_has_a_row_per_run_curve_and_load_with_its_notes():
     assert t[(t["run"] == "short") & (t["up_to"] == 3.0)]["note"].eq("the run ends at 2.97").all()
 
 
+def test_the_figure_is_written_with_a_run_that_has_no_steps(tmp_path):
+    from lce_core.figures_comparison import comparison_figure
+
+    phi = np.linspace(0.0, 3000.0, 31)
+    ref = _history(phi, {"theta": 5 + phi / 100}, rho=np.ones_like(phi))
+    failed = _history(phi[:1], {"theta": [5.0]}, rho=[1.0], status="failed: ...")
+    out = tmp_path / "sub" / "c.png"
+    comparison_figure(["ref", "failed"], [ref, failed], "ref", ["theta"], [2.0, 3.0], 0.95, out, title="c")
+    assert out.stat().st_size > 10_000
+
+
 def _paper():
     return yaml.safe_load((ROOT / "config" / "paper.yaml").read_text())
 
