@@ -1,5 +1,5 @@
 # Quick convergence studies and a formulation comparison on coarse meshes (about
-# 5 minutes on 2 cores):
+# 3.5 minutes on 2 cores):
 #   snakemake --cores 2 --configfile config/convergence.yaml
 # Each study runs its case on the levels (coarse to fine) and writes
 # results/convergence-quick/convergence/<study>.csv (+ .units.json, .png): every
