@@ -28,6 +28,9 @@ MAX_CHORD_STEPS = 3  # chord iterations expected at most before a Jacobian is ke
 # bilayer tangents (7.7k-16k dofs, a mixed P2/P1 pattern) the automatic choices
 # factorise 1.4-1.6x slower. No scaling at all is as fast, but then MUMPS fails
 # on a three-field patch with K = 1e4 μ0 on triangles; column scaling does not.
+# Serial runs only: on two ranks the same controls left three-field
+# bending-published short of factor workspace (INFOG(1) = -9 even at ICNTL(14) =
+# 100), so a distributed factorisation keeps MUMPS's automatic choices.
 MUMPS_LU_ICNTL = {7: 0, 8: 3}
 Reason = PETSc.SNES.ConvergedReason
 
@@ -179,10 +182,10 @@ class NewtonSolver:
 
     def _set_mumps_controls(self, ksp):
         """MUMPS_LU_ICNTL on the factor itself (not in the options database, where they
-        would reach every later solver of the process); options given as
-        mat_mumps_icntl_* still override them, being read at the factorisation."""
+        would reach every later solver of the process), on one rank; options given
+        as mat_mumps_icntl_* still override them, being read at the factorisation."""
         pc = ksp.getPC()
-        if pc.getType() != "lu" or pc.getFactorSolverType() != "mumps":
+        if pc.getType() != "lu" or pc.getFactorSolverType() != "mumps" or ksp.getComm().getSize() > 1:
             return
         ksp.setOperators(self.A)
         pc.setFactorSetUpSolverType()

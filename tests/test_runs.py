@@ -94,6 +94,22 @@ def test_two_ranks_reproduce_the_one_rank_history(tmp_path):
 @pytest.mark.slow
 @pytest.mark.mpi
 @pytest.mark.skipif(mpirun() is None, reason="no mpirun")
+def test_two_ranks_reproduce_three_field_bending_on_the_published_mesh(tmp_path):
+    """The largest tangent of the test suite factorised by a distributed MUMPS (which ran
+    short of workspace with the serial ordering and scaling), with the eigen analysis."""
+    bending = ROOT / "config" / "cases" / "bending-published.yaml"
+    sets = ["numerics.formulation=three-field", "loading.phi_max=300", "loading.steps=10"]
+    h1, h2 = _one_and_two_ranks(tmp_path, bending, sets)
+    assert h1.attrs["status"] == h2.attrs["status"] == "completed"
+    for name in ("lambda1", "theta", "tip_rotation", "min_jacobian", "stability_eigenvalues"):
+        a, b = h1[name].values, h2[name].values
+        assert np.allclose(a, b, rtol=1e-7, atol=1e-9 * np.abs(a).max()), name
+    assert abs(h1["tip_rotation"].values[-1]) > 0.1  # 300 V bends it [deg]
+
+
+@pytest.mark.slow
+@pytest.mark.mpi
+@pytest.mark.skipif(mpirun() is None, reason="no mpirun")
 def test_two_ranks_reproduce_the_one_rank_uniaxial_stress(tmp_path):
     """The engineering stress is a reaction: a sum of residual entries that ranks assemble
     on shared cells, so it is right in parallel only when ghost contributions reach their
