@@ -283,9 +283,31 @@ class NewtonSolver:
         reason = self.snes.getConvergedReason()
         if reason < 0:
             if reason == Reason.DIVERGED_LINEAR_SOLVE:
-                self.message = "linear solver failed"
+                self.message = "linear solver failed" + self._factor_error()
             raise NewtonFailure(self.message or f"SNES diverged ({reason})")
         return self.snes.getIterationNumber(), self.norms
+
+    def _factor_error(self) -> str:
+        """` (MUMPS INFOG(1) = …)` when the factorisation is what failed, else ''.
+
+        -8, -9, -11, -12, -13 and -14 are MUMPS running short of workspace, for
+        which the remedy is a larger relaxation ICNTL(14); -10 a singular matrix."""
+        pc = self.snes.getKSP().getPC()
+        if pc.getType() not in ("lu", "cholesky") or pc.getFactorSolverType() != "mumps":
+            return ""
+        try:
+            info = int(pc.getFactorMatrix().getMumpsInfog(1))
+        except PETSc.Error:
+            return ""
+        if info >= 0:
+            return ""
+        if info in (-8, -9, -11, -12, -13, -14):
+            hint = "factor workspace too small: raise its relaxation, e.g. numerics.petsc_options {mat_mumps_icntl_14: 400}"
+        elif info == -10:
+            hint = "numerically singular matrix"
+        else:
+            hint = "see the MUMPS manual"
+        return f" (MUMPS INFOG(1) = {info}: {hint})"
 
     def destroy(self):
         self._forget_case_options()

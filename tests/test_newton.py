@@ -69,3 +69,36 @@ def test_petsc_options_must_be_a_mapping_of_values():
 
     with pytest.raises(ParameterError, match="numerics.petsc_options"):
         build_case({"case": "freedericksz", "numerics": {"petsc_options": ["snes_monitor"]}})
+
+
+def _mumps_lu(diagonal):
+    """A preonly KSP with MUMPS LU that has solved diag(diagonal) x = 1 (its reason kept)."""
+    A = PETSc.Mat().createAIJ([len(diagonal)] * 2, nnz=1, comm=PETSc.COMM_SELF)
+    for i, v in enumerate(diagonal):
+        A.setValue(i, i, v)
+    A.assemble()
+    ksp = PETSc.KSP().create(PETSc.COMM_SELF)
+    ksp.setOperators(A)
+    ksp.setType("preonly")
+    ksp.getPC().setType("lu")
+    ksp.getPC().setFactorSolverType("mumps")
+    ksp.setErrorIfNotConverged(False)
+    b, x = A.createVecs()
+    b.set(1.0)
+    ksp.solve(b, x)
+    return ksp
+
+
+def test_a_failed_factorisation_is_named_with_the_mumps_code():
+    """A linear-solver failure says what MUMPS reported (here a zero pivot: singular)."""
+    from types import SimpleNamespace
+
+    from lce_core.newton import NewtonSolver
+
+    singular = _mumps_lu([1.0, 0.0, 2.0])
+    assert singular.getConvergedReason() < 0
+    fake = SimpleNamespace(snes=SimpleNamespace(getKSP=lambda: singular))
+    assert NewtonSolver._factor_error(fake) == " (MUMPS INFOG(1) = -10: numerically singular matrix)"
+    regular = _mumps_lu([1.0, 3.0, 2.0])
+    assert regular.getConvergedReason() > 0
+    assert NewtonSolver._factor_error(SimpleNamespace(snes=SimpleNamespace(getKSP=lambda: regular))) == ""
