@@ -134,6 +134,9 @@ comparisons:
       three-field-160x16: {numerics.formulation: three-field, geometry.nx: 160, geometry.ny: 16}
       two-field-320x32: {numerics.formulation: two-field, geometry.nx: 320, geometry.ny: 32}
       three-field-320x32: {numerics.formulation: three-field, geometry.nx: 320, geometry.ny: 32}
+      # cells 4x smaller at the clamp and the electrodes, where two-field's in-cell volume change sits
+      two-field-160x16-graded: {numerics.formulation: two-field, geometry.nx: 160, geometry.ny: 16, geometry.grading: 4.0}
+      three-field-160x16-graded: {numerics.formulation: three-field, geometry.nx: 160, geometry.ny: 16, geometry.grading: 4.0}
     reference: three-field-320x32
     curves: [tip_rotation, theta, lambda1]
     up_to: [2.5, 3.0, 3.5, 4.0, 4.5]

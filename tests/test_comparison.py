@@ -101,7 +101,7 @@ def test_each_compared_run_is_a_sweep_of_one_run():
     cfg = _paper()
     sweeps = cp.comparison_sweeps(cfg)
     spec = cfg["comparisons"]["bending_formulations"]
-    assert len(sweeps) == len(spec["runs"]) == 6
+    assert len(sweeps) == len(spec["runs"]) == 8
     runs = run_table({"sweeps": sweeps})
     ((rid, run),) = runs["comparison-bending_formulations-three-field-160x16"].items()
     assert rid == "formulation~three-field__nx~160__ny~16"
