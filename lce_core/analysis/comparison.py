@@ -130,6 +130,10 @@ def comparison_table(name: str, labels, histories, reference: str, curves, up_to
     rows = []
     for label, ds in runs.items():
         x = load_values(ds) if ds.sizes.get("time", 0) else np.array([])
+        # the localisation record depends on the run and the load only
+        record = {top: (math.nan, math.nan) for top in up_to}
+        if LOCALISATION in ds:
+            record = {top: localisation(x, ds[LOCALISATION].values, top, ratio) for top in up_to}
         for curve in curves:
             missing = _missing(curve, ds, ref)
             unit = "" if missing else str(ref[curve].attrs.get("units", ""))
@@ -139,9 +143,7 @@ def comparison_table(name: str, labels, histories, reference: str, curves, up_to
                 else:
                     res = curve_gap(x_ref, ref[curve].values, x, ds[curve].values, top)
                     note = _coverage_note(top, x, x_ref)
-                rho_min, onset = (math.nan, math.nan)
-                if LOCALISATION in ds:
-                    rho_min, onset = localisation(x, ds[LOCALISATION].values, top, ratio)
+                rho_min, onset = record[top]
                 rows.append(
                     {
                         "comparison": name,

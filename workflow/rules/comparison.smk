@@ -4,7 +4,8 @@
 # Each run becomes a sweep of its own, comparison-<name>-<label>
 # (lce_core.analysis.comparison.comparison_sweeps), added to config["sweeps"], so it
 # is simulated, checked and aggregated like every run and shared with any identical
-# run of another sweep (same Case.digest). Include this file BEFORE common.smk.
+# run of another sweep (same Case.digest). Include this file after convergence.smk,
+# whose schema check of the whole config comes first, and BEFORE common.smk.
 # Rule `comparison` writes {results}/comparisons/<name>.csv (+ .units.json) and .png.
 import sys
 from pathlib import Path
@@ -23,9 +24,10 @@ if _clash:
     raise WorkflowError(f"config sweeps.{_clash[0]}: the name is taken by a comparison run; rename the sweep")
 config["sweeps"] = {**config.get("sweeps", {}), **_RUN_SWEEPS}
 # (label, sweep, run id) per run of each comparison, in the config's order
-COMPARED = {
-    n: [(lab, run_sweep_names(n, sp)[lab], run_ids(sp)[lab]) for lab in sp["runs"]] for n, sp in COMPARISONS.items()
-}
+COMPARED = {}
+for _name, _spec in COMPARISONS.items():
+    _sweeps, _ids = run_sweep_names(_name, _spec), run_ids(_spec)
+    COMPARED[_name] = [(lab, _sweeps[lab], _ids[lab]) for lab in _spec["runs"]]
 
 COMPARISON_TARGETS = [f"{config['results']}/comparisons/{c}.{ext}" for c in COMPARISONS for ext in ("csv", "png")]
 
