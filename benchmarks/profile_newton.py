@@ -24,7 +24,7 @@ from dolfinx.fem import petsc as fem_petsc
 from mpi4py import MPI
 
 from lce_core.cli import _parse_set
-from lce_core.parameters import load_case
+from lce_core.params.case import load_case
 
 
 def _timed(obj, name, bucket, totals):
@@ -51,7 +51,7 @@ def main(argv=None):
         help="also time one stability assessment of the last state (quasi-static tangent, factorisation)",
     )
     args = ap.parse_args(argv)
-    from lce_core.solver import LCESolver
+    from lce_core.solve.solver import LCESolver
 
     sets = _parse_set(args.set)
     sets.setdefault("numerics.stability", "off")
@@ -122,7 +122,7 @@ def main(argv=None):
 
 def profile_assessment(solver, mode, dt, n_rep):
     """Parts of one stability assessment (lce_core.stability) at the solver's state."""
-    from lce_core.stability import StabilityAnalysis
+    from lce_core.stability.analysis import StabilityAnalysis
 
     analysis = StabilityAnalysis(solver, mode, solver.case.numerics["stability_eigenvalues"], dt)
     parts = defaultdict(float)

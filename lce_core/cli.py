@@ -33,8 +33,8 @@ def cmd_run(args):
     import dolfinx_solver  # noqa: F401  (must precede dolfinx/petsc4py)
     from mpi4py import MPI
 
-    from .parameters import ParameterError, load_case
-    from .runner import EXIT_BAD_INPUT, run_case
+    from lce_core.params.case import ParameterError, load_case
+    from lce_core.run.runner import EXIT_BAD_INPUT, run_case
 
     try:
         case = load_case(args.case, _parse_set(args.set))
@@ -50,7 +50,7 @@ def cmd_run(args):
 
 
 def cmd_show(args):
-    from .parameters import ParameterError, load_case
+    from lce_core.params.case import ParameterError, load_case
 
     try:
         case = load_case(args.case, _parse_set(args.set))
@@ -65,7 +65,7 @@ def cmd_show(args):
 
 
 def cmd_plot(args):
-    from .plotting import plot_histories
+    from lce_core.figures.plotting import plot_histories
 
     missing = [d for d in args.dirs if not (Path(d) / "history.nc").exists()]
     if missing:
@@ -78,8 +78,8 @@ def cmd_plot(args):
 def cmd_fit(args):
     import dolfinx_solver  # noqa: F401
 
-    from .fit import UniaxialFit, read_data
-    from .parameters import ParameterError, load_case
+    from lce_core.calibrate.fit import UniaxialFit, read_data
+    from lce_core.params.case import ParameterError, load_case
 
     try:
         case = load_case(args.case)

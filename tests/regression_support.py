@@ -46,9 +46,9 @@ def compute(workdir=None) -> pd.DataFrame:
     import dolfinx_solver  # noqa: F401
 
     from lce_core.analysis.aggregate import aggregate
-    from lce_core.parameters import load_case
-    from lce_core.runner import run_case
-    from lce_core.sweeps import expand
+    from lce_core.params.case import load_case
+    from lce_core.run.runner import run_case
+    from lce_core.study.sweeps import expand
 
     runs = expand(SWEEP)
     with tempfile.TemporaryDirectory() as tmp:

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lce_core.analysis.thresholds import (
+from lce_core.cases.thresholds import (
     buckling_mode,
     clamped_modes,
     direction_changes,

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from lce_core.analysis.aggregate import load_history, run_thresholds
-from lce_core.parameters import load_case
-from lce_core.runner import EXIT_COLLAPSED, EXIT_DIVERGED, EXIT_OK, run_case
+from lce_core.params.case import load_case
+from lce_core.run.runner import EXIT_COLLAPSED, EXIT_DIVERGED, EXIT_OK, run_case
 
 CASES = Path(__file__).resolve().parent.parent / "config" / "cases"
 

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from lce_core.analysis.aggregate import load_history
-from lce_core.parameters import load_case
-from lce_core.runner import EXIT_BAD_INPUT, run_case
+from lce_core.params.case import load_case
+from lce_core.run.runner import EXIT_BAD_INPUT, run_case
 
 CASE = Path(__file__).resolve().parent.parent / "config" / "cases" / "freedericksz-published.yaml"
 SETS = {"loading.steps": 80, "loading.phi_max": 8000.0, "output.checkpoint_every": 10}

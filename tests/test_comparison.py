@@ -10,7 +10,7 @@ import yaml
 from test_convergence import ROOT, _dry, _jobs, needs_snakemake
 
 from lce_core.analysis import comparison as cp
-from lce_core.sweeps import run_table
+from lce_core.study.sweeps import run_table
 
 
 def test_the_gap_of_a_curve_with_a_known_offset():
@@ -83,7 +83,7 @@ def test_the_table_has_a_row_per_run_curve_and_load_with_its_notes():
 
 
 def test_the_figure_is_written_with_a_run_that_has_no_steps(tmp_path):
-    from lce_core.figures_comparison import comparison_figure
+    from lce_core.figures.comparison import comparison_figure
 
     phi = np.linspace(0.0, 3000.0, 31)
     ref = _history(phi, {"theta": 5 + phi / 100}, rho=np.ones_like(phi))

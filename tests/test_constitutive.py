@@ -6,15 +6,15 @@ states in Constants) and at the reference state, where everything vanishes.
 
 import math
 
+import closed_forms as cf
 import numpy as np
 import pytest
 import ufl
 from conftest import eval_at_point
 from dolfinx import fem
 
-from lce_core import closed_forms as cf
-from lce_core import energy
-from lce_core.kinematics import director
+from lce_core.model import energy
+from lce_core.model.kinematics import director
 
 RNG = np.random.default_rng(12)
 

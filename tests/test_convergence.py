@@ -14,8 +14,8 @@ import pytest
 import yaml
 
 from lce_core.analysis import convergence as cv
-from lce_core.parameters import load_case
-from lce_core.sweeps import run_table
+from lce_core.params.case import load_case
+from lce_core.study.sweeps import run_table
 
 ROOT = Path(__file__).resolve().parent.parent
 F0, C = 4.84, 0.73
@@ -252,7 +252,7 @@ def test_a_repeated_level_is_refused(tmp_path):
 
 
 def test_the_figure_is_written_for_every_kind_of_outcome(tmp_path):
-    from lce_core.figures_convergence import convergence_figure
+    from lce_core.figures.convergence import convergence_figure
 
     cases = [_Case(10 * k, k, 60) for k in (1, 2, 4)]
     h = np.sqrt(0.1 / np.array([10, 40, 160]))

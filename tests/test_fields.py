@@ -17,10 +17,10 @@ from dolfinx import fem
 from vtkmodules.util.numpy_support import vtk_to_numpy
 from vtkmodules.vtkIOXML import vtkXMLPUnstructuredGridReader
 
-from lce_core.fields import FieldWriter
-from lce_core.parameters import ParameterError, load_case
-from lce_core.runner import EXIT_OK, run_case
-from lce_core.solver import LCESolver
+from lce_core.params.case import ParameterError, load_case
+from lce_core.run.fields import FieldWriter
+from lce_core.run.runner import EXIT_OK, run_case
+from lce_core.solve.solver import LCESolver
 
 ROOT = Path(__file__).resolve().parent.parent
 CANONICAL = ROOT / "config" / "cases" / "freedericksz-published.yaml"

@@ -4,9 +4,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from lce_core.fit import UniaxialFit
-from lce_core.material_point import MaterialPoint
-from lce_core.parameters import build_case
+from lce_core.calibrate.fit import UniaxialFit
+from lce_core.calibrate.material_point import MaterialPoint
+from lce_core.params.case import build_case
 
 
 @pytest.fixture(scope="module")

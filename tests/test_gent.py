@@ -9,8 +9,8 @@ import ufl
 from conftest import eval_at_point
 from dolfinx import fem
 
-from lce_core import energy
-from lce_core.parameters import build_case
+from lce_core.model import energy
+from lce_core.params.case import build_case
 
 RNG = np.random.default_rng(7)
 
@@ -122,7 +122,7 @@ def test_the_energy_and_stress_blow_up_as_the_chains_lock(gent):
 
 
 def test_the_solver_constant_is_one_over_Jm_and_zero_when_off(unit_mesh):
-    from lce_core.material import MaterialConstants
+    from lce_core.model.constants import MaterialConstants
 
     off = MaterialConstants(unit_mesh, build_case({"case": "freedericksz"}))
     on = MaterialConstants(unit_mesh, build_case({"case": "freedericksz", "material": {"gent_Jm": 40.0}}))

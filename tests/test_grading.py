@@ -5,9 +5,9 @@ import pytest
 from dolfinx import mesh
 from mpi4py import MPI
 
-from lce_core import grading
 from lce_core.cases import setup_for
-from lce_core.parameters import build_case
+from lce_core.fem import grading
+from lce_core.params.case import build_case
 
 
 def _uniform(n, length=1.0):

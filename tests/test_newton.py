@@ -3,8 +3,8 @@
 import pytest
 from petsc4py import PETSc
 
-from lce_core.newton import ConvergenceRules, Reason
-from lce_core.parameters import build_case
+from lce_core.params.case import build_case
+from lce_core.solve.newton import ConvergenceRules, Reason
 
 RULES = ConvergenceRules(
     atol=1e-11,
@@ -50,7 +50,7 @@ def test_stagnation_and_too_many_iterations_are_failures_with_a_reason():
 
 @pytest.mark.slow
 def test_petsc_options_of_the_case_file_reach_snes():
-    from lce_core.solver import LCESolver
+    from lce_core.solve.solver import LCESolver
 
     plain = {"case": "freedericksz", "preset": "published", "geometry": {"nx": 4, "ny": 2}}
     case = build_case(plain | {"numerics": {"petsc_options": {"snes_linesearch_type": "bt", "snes_max_it": 7}}})
@@ -65,7 +65,7 @@ def test_petsc_options_of_the_case_file_reach_snes():
 
 
 def test_petsc_options_must_be_a_mapping_of_values():
-    from lce_core.parameters import ParameterError
+    from lce_core.params.case import ParameterError
 
     with pytest.raises(ParameterError, match="numerics.petsc_options"):
         build_case({"case": "freedericksz", "numerics": {"petsc_options": ["snes_monitor"]}})
@@ -93,7 +93,7 @@ def test_a_failed_factorisation_is_named_with_the_mumps_code():
     """A linear-solver failure says what MUMPS reported (here a zero pivot: singular)."""
     from types import SimpleNamespace
 
-    from lce_core.newton import NewtonSolver
+    from lce_core.solve.newton import NewtonSolver
 
     singular = _mumps_lu([1.0, 0.0, 2.0])
     assert singular.getConvergedReason() < 0

@@ -6,8 +6,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from lce_core.parameters import BRANCH_FIELDS, SECTIONS, UPPER_BOUNDS, ParameterError, build_case, load_case
-from lce_core.sweeps import expand
+from lce_core.params.case import BRANCH_FIELDS, SECTIONS, UPPER_BOUNDS, ParameterError, build_case, load_case
+from lce_core.study.sweeps import expand
 
 CASES = Path(__file__).resolve().parent.parent / "config" / "cases"
 

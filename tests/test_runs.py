@@ -10,8 +10,8 @@ import pytest
 import xarray as xr
 from conftest import mpirun
 
-from lce_core.parameters import load_case
-from lce_core.runner import EXIT_COLLAPSED, EXIT_DIVERGED, EXIT_OK, run_case
+from lce_core.params.case import load_case
+from lce_core.run.runner import EXIT_COLLAPSED, EXIT_DIVERGED, EXIT_OK, run_case
 
 ROOT = Path(__file__).resolve().parent.parent
 CANONICAL = ROOT / "config" / "cases" / "freedericksz-published.yaml"
@@ -140,7 +140,7 @@ def test_a_divergence_right_after_a_named_instability_says_so():
     nominal steps of the load where Newton gave up, and only then."""
     from types import SimpleNamespace
 
-    from lce_core.runner import _Diverged
+    from lce_core.run.runner import _Diverged
 
     setup = SimpleNamespace(electric=True, load_value=lambda t: t)  # load = t (nondimensional)
     solver = SimpleNamespace(t=4.6429, setup=setup, scales=SimpleNamespace(potential=1000.0, length=1e-4))

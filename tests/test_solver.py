@@ -7,11 +7,11 @@ import pytest
 from dolfinx import fem
 from petsc4py import PETSc
 
+from lce_core.calibrate.material_point import MaterialPoint
 from lce_core.cases import SETUPS
 from lce_core.cases.base import Setup
-from lce_core.material_point import MaterialPoint
-from lce_core.parameters import build_case
-from lce_core.solver import LCESolver
+from lce_core.params.case import build_case
+from lce_core.solve.solver import LCESolver
 
 # Homogeneous deformation of the patch: F(s) = I + s G, s = t / T.
 G = np.array([[0.25, 0.08], [0.04, -0.12]])
@@ -157,7 +157,7 @@ def test_a_failed_solve_with_chord_steps_is_retried_with_full_newton(freedericks
     """A chord step must never cost a step that full Newton would take: where a solve
     that kept its Jacobian fails, the same step is solved again with a new Jacobian at
     every iteration; a solve that used none fails at once."""
-    from lce_core.newton import NewtonFailure
+    from lce_core.solve.newton import NewtonFailure
 
     s = freedericksz_solver
     nw = s.newton

@@ -8,10 +8,10 @@ import pytest
 from mpi4py import MPI
 
 from lce_core.analysis.aggregate import load_history
-from lce_core.parameters import load_case
-from lce_core.runner import EXIT_COLLAPSED, EXIT_DIVERGED, EXIT_OK, run_case
-from lce_core.solver import LCESolver
-from lce_core.stability import Assessment, CriticalPoint, StabilityAnalysis, StabilityMonitor
+from lce_core.params.case import load_case
+from lce_core.run.runner import EXIT_COLLAPSED, EXIT_DIVERGED, EXIT_OK, run_case
+from lce_core.solve.solver import LCESolver
+from lce_core.stability.analysis import Assessment, CriticalPoint, StabilityAnalysis, StabilityMonitor
 
 CASES = Path(__file__).resolve().parent.parent / "config" / "cases"
 
@@ -136,7 +136,7 @@ def test_negative_pairs_sought_are_capped_and_the_nearest_zero_kept(strip_solver
     """Past the second Euler load two modes are negative. Asked for every negative pair,
     the solve finds both; capped at one (where director folds pile up by the tens, see
     `_eigen`), it keeps the one nearest zero: the mode that crossed last."""
-    import lce_core.stability as stability
+    from lce_core.stability import analysis as stability
 
     solver, _ = strip_solver
     _step_to(solver, 2.3 * euler_strain(20))
@@ -313,7 +313,7 @@ def test_a_rise_whose_only_new_mode_is_a_fold_is_listed_without_bisection(cache)
 
 
 def test_a_failed_bisection_step_is_retried_in_two_and_four_parts():
-    from lce_core.stability import _step_to_mid_load
+    from lce_core.stability.analysis import _step_to_mid_load
 
     class Solver:
         def __init__(self, longest):

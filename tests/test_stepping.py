@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from lce_core.parameters import build_case
-from lce_core.stepping import StepController, StepFloor
+from lce_core.params.case import build_case
+from lce_core.solve.stepping import StepController, StepFloor
 
 
 def test_a_failed_step_is_halved_down_to_the_floor_and_recorded():
@@ -65,7 +65,7 @@ def _relaxation(tolerance):
     """Stress relaxation of one Maxwell branch under a held small stretch, stepped by the
     controller (error estimate: linear extrapolation of the last two stresses against
     the backward-Euler result). Returns (times, stresses S11 [Pa], accepted errors, controller)."""
-    from lce_core.material_point import MaterialPoint
+    from lce_core.calibrate.material_point import MaterialPoint
 
     tau = 1.0
     case = build_case(
@@ -114,7 +114,7 @@ def _relaxation(tolerance):
 @pytest.fixture(scope="module")
 def equilibrium_stress():
     """The relaxed (equilibrium-branch) stress at the same stretch: no branch."""
-    from lce_core.material_point import MaterialPoint
+    from lce_core.calibrate.material_point import MaterialPoint
 
     case = build_case(
         {

@@ -10,9 +10,9 @@ from petsc4py import PETSc
 from test_solver import HomogeneousPatch, _patch_case
 
 from lce_core.cases import SETUPS
-from lce_core.kinematics import gradient3, modified_deformation_gradient
-from lce_core.parameters import build_case
-from lce_core.solver import LCESolver
+from lce_core.model.kinematics import gradient3, modified_deformation_gradient
+from lce_core.params.case import build_case
+from lce_core.solve.solver import LCESolver
 
 E_R = 0.6  # uniform nominal field of the charged patch, units of sqrt(μ0/ε_a)
 

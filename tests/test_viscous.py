@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from lce_core.material_point import MaterialPoint
-from lce_core.parameters import build_case
-from lce_core.viscous import NG
+from lce_core.calibrate.material_point import MaterialPoint
+from lce_core.fem.branches import NG
+from lce_core.params.case import build_case
 
 
 def _case(**material):
@@ -107,9 +107,9 @@ def test_compiled_branch_energy_equals_the_ufl_branch_energy_with_its_derivative
     (41 rows: ten blocks of four lanes and a short one)."""
     import ufl
 
-    from lce_core.kinematics import viscous_from_components
-    from lce_core.model import MaterialModel
-    from lce_core.quadrature import PointKernel, point_carrier
+    from lce_core.fem.quadrature import PointKernel, point_carrier
+    from lce_core.model.kinematics import viscous_from_components
+    from lce_core.model.material_model import MaterialModel
 
     rows = 41
     rng = np.random.default_rng(11)
@@ -117,7 +117,7 @@ def test_compiled_branch_energy_equals_the_ufl_branch_energy_with_its_derivative
     x[:, 5] = rng.uniform(-2.0, 2.0, rows)  # θ anywhere, also beyond ±π/2
     case = _case(**material)
     qd = point_carrier(rows)
-    from lce_core.material import MaterialConstants
+    from lce_core.model.constants import MaterialConstants
 
     c = MaterialConstants(qd.msh, case)
     model = MaterialModel(c)
@@ -130,7 +130,7 @@ def test_compiled_branch_energy_equals_the_ufl_branch_energy_with_its_derivative
         return [psi, *grad] + [hess[i, j] for i in range(NG) for j in range(NG)]
 
     reference = PointKernel(qd, {"x": (NG,)}, build, None)(x=x)
-    from lce_core.viscous import BranchKernel
+    from lce_core.fem.branches import BranchKernel
 
     compiled = BranchKernel(c).energy(x)
     scale = np.abs(reference).max(axis=0) + 1.0
@@ -144,7 +144,7 @@ def test_compiled_branch_energy_equals_the_ufl_branch_energy_with_its_derivative
 def test_an_inverted_state_fails_the_local_update_at_its_first_evaluation(point):
     """det F < 0 has no branch energy: the compiled update must see non-finite values
     there and stop every row at its first evaluation, reporting the failure."""
-    from lce_core.viscous import LocalUpdateError
+    from lce_core.fem.branches import LocalUpdateError
 
     vb = point.viscous
     try:

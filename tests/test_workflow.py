@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from lce_core.sweeps import expand, overrides_args
-from lce_core.workflow_config import config_error, mpi_launcher
+from lce_core.study.sweeps import expand, overrides_args
+from lce_core.study.workflow_config import config_error, mpi_launcher
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -9,10 +9,10 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from ..cases import case_type
-from ..parameters import SECTIONS, units_of
-from ..sweeps import axis_name
-from . import columns
+from lce_core.analysis import columns
+from lce_core.cases import case_type
+from lce_core.params.case import SECTIONS, units_of
+from lce_core.study.sweeps import axis_name
 
 RESPONSES = ("lambda1", "theta", "principal_stretch", "tip_rotation", "engineering_stress", "midline_amplitude")
 

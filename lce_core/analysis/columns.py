@@ -16,7 +16,7 @@ def unit(column: str, case: str = "") -> str:
             return u
     if column == "final_load":
         # the potential of an electrode, or the stretch of a mechanical case
-        from ..cases import case_type
+        from lce_core.cases import case_type
 
         return "kV" if not case or case_type(case).electric else "1 (stretch)"
     return ""

@@ -31,9 +31,9 @@ import math
 import numpy as np
 import pandas as pd
 
-from ..sweeps import expand, one_run_sweep
-from .aggregate import RESPONSES, load_axis
-from .columns import status_kind
+from lce_core.analysis.aggregate import RESPONSES, load_axis
+from lce_core.analysis.columns import status_kind
+from lce_core.study.sweeps import expand, one_run_sweep
 
 DEFAULT_LOCALISATION_RATIO = 0.95
 LOCALISATION = "min_localisation_ratio"
@@ -208,7 +208,7 @@ def comparison_sweeps(config: dict) -> dict:
 
 def comparison_problem(name: str, spec: dict) -> str | None:
     """One line naming what is wrong with comparison `name` (reference, curve, run), or None."""
-    from ..parameters import ParameterError, load_case
+    from lce_core.params.case import ParameterError, load_case
 
     where = f"config comparisons.{name}"
     if spec["reference"] not in spec["runs"]:

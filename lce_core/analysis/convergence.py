@@ -50,8 +50,8 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import brentq
 
-from ..sweeps import expand, one_run_sweep
-from .columns import status_kind, unit
+from lce_core.analysis.columns import status_kind, unit
+from lce_core.study.sweeps import expand, one_run_sweep
 
 # Thresholds a study can follow: the columns of the threshold table
 # (lce_core.analysis.aggregate.run_thresholds) that are numbers, the list-valued
@@ -271,7 +271,7 @@ def study_sweeps(config: dict) -> dict:
 
 def study_problem(name: str, study: dict) -> str | None:
     """One line naming what is wrong with convergence study `name` (threshold, level), or None."""
-    from ..parameters import ParameterError, load_case
+    from lce_core.params.case import ParameterError, load_case
 
     for t in study["thresholds"]:
         problem = check_threshold(t)

@@ -6,11 +6,11 @@ of the code reaches them through `case_type(name)` / `setup_for(case)`.
 Adding a case type: one file here and one line in `_TYPES`.
 """
 
-from .base import Setup
-from .bilayer import Bending, Buckling
-from .compression import Compression
-from .freedericksz import Freedericksz
-from .uniaxial import Uniaxial
+from lce_core.cases.base import Setup
+from lce_core.cases.bilayer import Bending, Buckling
+from lce_core.cases.compression import Compression
+from lce_core.cases.freedericksz import Freedericksz
+from lce_core.cases.uniaxial import Uniaxial
 
 _TYPES = (Freedericksz, Bending, Buckling, Uniaxial, Compression)
 

@@ -8,8 +8,8 @@ import dolfinx_solver  # noqa: F401  (sets up PETSc; must precede dolfinx)
 import numpy as np
 from dolfinx import fem, mesh
 
-from .. import grading
-from ..analysis import thresholds as th
+from lce_core.cases import thresholds as th
+from lce_core.fem import grading
 
 
 class Setup:

@@ -11,9 +11,9 @@ import math
 import numpy as np
 from dolfinx import fem
 
-from .. import tables
-from ..analysis import thresholds as th
-from .base import Setup, director_thresholds
+from lce_core.cases import tables
+from lce_core.cases import thresholds as th
+from lce_core.cases.base import Setup, director_thresholds
 
 
 class Bilayer(Setup):

@@ -14,7 +14,7 @@ higher). Shear deformation lowers both by a few per cent at L/h = 20.
 import numpy as np
 from dolfinx import fem
 
-from .base import Setup
+from lce_core.cases.base import Setup
 
 
 class Compression(Setup):

@@ -9,7 +9,7 @@ problem, and pinning it at the symmetry point changes no stress.
 import numpy as np
 from dolfinx import fem
 
-from .base import Setup, director_thresholds
+from lce_core.cases.base import Setup, director_thresholds
 
 
 class Freedericksz(Setup):

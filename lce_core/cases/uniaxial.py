@@ -10,8 +10,8 @@ import copy
 import numpy as np
 from dolfinx import fem
 
-from .. import tables
-from .base import Setup
+from lce_core.cases import tables
+from lce_core.cases.base import Setup
 
 
 class Uniaxial(Setup):

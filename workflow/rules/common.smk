@@ -9,9 +9,9 @@ import yaml
 # up, whichever Snakefile was given (the top-level one or workflow/Snakefile).
 PROJECT = Path(workflow.current_basedir).parents[1]
 sys.path.insert(0, str(PROJECT))
-from lce_core.parameters import ParameterError, load_case  # noqa: E402
-from lce_core.sweeps import overrides_args, run_table  # noqa: E402
-from lce_core.workflow_config import config_error, mpi_launcher  # noqa: E402
+from lce_core.params.case import ParameterError, load_case  # noqa: E402
+from lce_core.study.sweeps import overrides_args, run_table  # noqa: E402
+from lce_core.study.workflow_config import config_error, mpi_launcher  # noqa: E402
 
 # The schema check of snakemake.utils.validate prints the whole validation
 # report; this one stops with one line naming the field and what is allowed.

@@ -17,7 +17,7 @@ import yaml
 
 sys.path.insert(0, str(Path(workflow.current_basedir).parents[1]))
 from lce_core.analysis.convergence import level_ids, level_sweep_names, study_problem, study_sweeps  # noqa: E402
-from lce_core.workflow_config import config_error  # noqa: E402
+from lce_core.study.workflow_config import config_error  # noqa: E402
 
 # common.smk checks the config again once the level sweeps are in; this check
 # comes first so that a malformed convergence section is reported, not tripped on.

@@ -5,7 +5,7 @@ import sys
 
 from lce_core.analysis.aggregate import load_history
 from lce_core.analysis.comparison import COLUMN_UNITS, DEFAULT_LOCALISATION_RATIO, comparison_table
-from lce_core.figures_comparison import comparison_figure
+from lce_core.figures.comparison import comparison_figure
 
 sm = snakemake  # noqa: F821
 spec = sm.params.spec

@@ -5,8 +5,8 @@ import sys
 
 from lce_core.analysis.aggregate import load_history, run_thresholds
 from lce_core.analysis.convergence import COLUMN_UNITS, study_table
-from lce_core.figures_convergence import convergence_figure
-from lce_core.parameters import load_case
+from lce_core.figures.convergence import convergence_figure
+from lce_core.params.case import load_case
 
 sm = snakemake  # noqa: F821
 study = sm.params.study

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import xarray as xr
 
-from lce_core import figures
+from lce_core.figures import kinds as figures
 
 spec = snakemake.params.spec
 datasets = {Path(p).stem: xr.open_dataset(p, engine="h5netcdf").load() for p in snakemake.input}

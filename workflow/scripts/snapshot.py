@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from lce_core import figures
+from lce_core.figures import kinds as figures
 
 spec = snakemake.params.spec
 snap = Path(snakemake.input.snapshots)

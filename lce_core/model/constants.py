@@ -9,7 +9,7 @@ import math
 
 from dolfinx import fem
 
-from .parameters import EPS0, Case
+from lce_core.params.case import EPS0, Case
 
 
 class MaterialConstants:

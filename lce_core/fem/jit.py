@@ -19,7 +19,7 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
-from .native import cache_root, processor
+from lce_core.model.native import cache_root, processor
 
 HOST_FLAGS = ["-march=native", "-ffast-math", "-fno-finite-math-only"]
 

@@ -48,7 +48,7 @@ from mpi4py import MPI
 from petsc4py import PETSc
 from slepc4py import SLEPc
 
-from .analysis.thresholds import buckling_mode
+from lce_core.cases.thresholds import buckling_mode
 
 MODES = ("off", "inertia", "eigen")
 INSTABILITIES = ("none", "buckling", "pullin", "director-fold")

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import ufl
 
-from . import energy
-from .kinematics import director
+from lce_core.model import energy
+from lce_core.model.kinematics import director
 
 
 class MaterialModel:

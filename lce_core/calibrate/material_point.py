@@ -18,13 +18,13 @@ import ufl
 from dolfinx import fem, mesh
 from mpi4py import MPI
 
-from .jit import form_options, hot_options
-from .kinematics import block_entries, block_matrix, components, viscous_from_components
-from .material import MaterialConstants
-from .model import MaterialModel
-from .parameters import Case
-from .quadrature import PointKernel, QuadratureData
-from .viscous import NG, NV, ViscousBranches
+from lce_core.fem.branches import NG, NV, ViscousBranches
+from lce_core.fem.jit import form_options, hot_options
+from lce_core.fem.quadrature import PointKernel, QuadratureData
+from lce_core.model.constants import MaterialConstants
+from lce_core.model.kinematics import block_entries, block_matrix, components, viscous_from_components
+from lce_core.model.material_model import MaterialModel
+from lce_core.params.case import Case
 
 F11, F12, F21, F22, F33, THETA = range(NG)
 

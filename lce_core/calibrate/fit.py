@@ -17,8 +17,8 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
 
-from .material_point import MaterialPoint
-from .parameters import Case, ParameterError
+from lce_core.calibrate.material_point import MaterialPoint
+from lce_core.params.case import Case, ParameterError
 
 COLUMNS = ("stretch", "engineering_stress", "strain_rate", "theta0")
 

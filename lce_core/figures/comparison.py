@@ -13,8 +13,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from .analysis.comparison import LOCALISATION, load_values  # noqa: E402
-from .plotting import write_png  # noqa: E402
+from lce_core.analysis.comparison import LOCALISATION, load_values  # noqa: E402
+from lce_core.figures.plotting import write_png  # noqa: E402
 
 
 def comparison_figure(labels, histories, reference: str, curves, up_to, ratio: float, out, title: str = ""):

@@ -15,7 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .plotting import write_png  # noqa: E402
+from lce_core.figures.plotting import write_png  # noqa: E402
 
 MEASURE_LABELS = {"h": "mean cell size h [m]", "dt": r"time step $\Delta t$ [s]"}
 

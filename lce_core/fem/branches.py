@@ -31,9 +31,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import native
-from .kinematics import block_det
-from .quadrature import QuadratureData
+from lce_core.fem.quadrature import QuadratureData
+from lce_core.model import native
+from lce_core.model.kinematics import block_det
 
 NG = 6  # g = (F11, F12, F21, F22, F33, θ)
 NV = 5  # block entries of F, Fe, Fv: (1,1), (1,2), (2,1), (2,2), (3,3)
@@ -68,7 +68,7 @@ class BranchKernel:
 
     def __init__(self, consts):
         self.source = consts
-        lib = self.lib = native.load(Path(__file__).with_name("branches.c"))
+        lib = self.lib = native.load(Path(native.__file__).with_name("branches.c"))
         d, i, lg = ctypes.POINTER(ctypes.c_double), ctypes.c_int, ctypes.c_long
         lib.branch_update.argtypes = [lg, i, d, d, d, ctypes.c_double, d, d, d, d, d, ctypes.c_double, i, d, d, d, d]
         lib.branch_update.restype = lg

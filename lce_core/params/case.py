@@ -14,8 +14,7 @@ from pathlib import Path
 
 import yaml
 
-from . import tables
-from .cases import CASE_TYPES, case_type
+from lce_core.cases import CASE_TYPES, case_type, tables
 
 EPS0 = 8.85e-12  # F/m, as used in the paper (Appendix B)
 

@@ -17,12 +17,12 @@ from pathlib import Path
 import numpy as np
 from mpi4py import MPI
 
-from . import checkpoint
-from .fields import FieldWriter
-from .output import Logger, history_dataset, write_history
-from .solver import LCESolver
-from .stability import StabilityMonitor, fill_mode_functions, mode_functions
-from .stepping import StepController, StepFloor
+from lce_core.run import checkpoint
+from lce_core.run.fields import FieldWriter
+from lce_core.run.history import Logger, history_dataset, write_history
+from lce_core.solve.solver import LCESolver
+from lce_core.solve.stepping import StepController, StepFloor
+from lce_core.stability.analysis import StabilityMonitor, fill_mode_functions, mode_functions
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_COLLAPSED = 0, 1, 2, 3, 4
 

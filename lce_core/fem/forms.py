@@ -43,7 +43,7 @@ import time
 import ufl
 from dolfinx import fem
 
-from .kinematics import gradient3
+from lce_core.model.kinematics import gradient3
 
 # the terms of MaterialModel.equilibrium_terms, then ψ_vol, kinetic energy and KV dissipation
 ENERGY_NAMES = ("psi_eq", "psi_anis", "psi_gent", "psi_frank", "omega_elec", "psi_vol", "kinetic", "dissipation_kv")

@@ -14,7 +14,7 @@ import basix.ufl
 import numpy as np
 from dolfinx import fem, io
 
-from .parameters import OUTPUT_FIELDS
+from lce_core.params.case import OUTPUT_FIELDS
 
 FIELD_FORMATS = OUTPUT_FIELDS["field_format"][3]
 

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from . import __version__
-from .parameters import Case, units_of
+from lce_core import __version__
+from lce_core.params.case import Case, units_of
 
 # name: (units, long_name)
 HISTORY_VARIABLES = {

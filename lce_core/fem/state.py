@@ -21,8 +21,8 @@ import numpy as np
 import ufl
 from dolfinx import fem
 
-from .kinematics import deformation_gradient, modified_deformation_gradient
-from .timeint import Newmark
+from lce_core.fem.timeint import Newmark
+from lce_core.model.kinematics import deformation_gradient, modified_deformation_gradient
 
 FIELDS = ("u", "p", "theta", "phi", "F33", "Jt")
 FORMULATIONS = ("two-field", "three-field")

@@ -9,7 +9,7 @@ weak form, quadrature-point kernels and the material-point driver.
 
 import ufl
 
-from .kinematics import isochoric, shape_tensor, shape_tensor_inverse
+from lce_core.model.kinematics import isochoric, shape_tensor, shape_tensor_inverse
 
 
 def semisoft_parameter(Fbar, a0, ap, m):

@@ -16,9 +16,9 @@ from dolfinx.mesh import compute_midpoints
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from .forms import ENERGY_NAMES
-from .kinematics import block_det
-from .probes import PointProbe
+from lce_core.fem.forms import ENERGY_NAMES
+from lce_core.fem.probes import PointProbe
+from lce_core.model.kinematics import block_det
 
 
 class Observables:

@@ -21,17 +21,17 @@ from dolfinx import fem
 from dolfinx.fem import petsc as fem_petsc
 from mpi4py import MPI
 
-from .cases import setup_for
-from .forms import Forms
-from .jit import form_options
-from .material import MaterialConstants
-from .model import MaterialModel
-from .newton import ConvergenceRules, NewtonFailure, NewtonSolver
-from .observables import Observables
-from .parameters import Case
-from .quadrature import QuadratureData
-from .state import MixedState
-from .viscous import LocalUpdateError, ViscousBranches
+from lce_core.cases import setup_for
+from lce_core.fem.branches import LocalUpdateError, ViscousBranches
+from lce_core.fem.forms import Forms
+from lce_core.fem.jit import form_options
+from lce_core.fem.observables import Observables
+from lce_core.fem.quadrature import QuadratureData
+from lce_core.fem.state import MixedState
+from lce_core.model.constants import MaterialConstants
+from lce_core.model.material_model import MaterialModel
+from lce_core.params.case import Case
+from lce_core.solve.newton import ConvergenceRules, NewtonFailure, NewtonSolver
 
 __all__ = ["LCESolver", "NewtonFailure"]
 

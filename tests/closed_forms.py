@@ -13,8 +13,8 @@ factor slips in either. Notes from re-deriving them:
 
 import ufl
 
-from .energy import nematic_tensor, permittivity, semisoft_norm, semisoft_parameter
-from .kinematics import isochoric, rotated_director, shape_tensor
+from lce_core.model.energy import nematic_tensor, permittivity, semisoft_norm, semisoft_parameter
+from lce_core.model.kinematics import isochoric, rotated_director, shape_tensor
 
 I3 = ufl.Identity(3)
 
