@@ -1,11 +1,12 @@
 # Two entry points: `make run` (the default sweep with figures) and `make test`
 # (every test; `make test-quick` leaves out the simulations, `make lint` checks
-# style: ruff on the Python, snakefmt on the Snakemake files).
+# style: ruff on the Python, snakefmt on the Snakemake files, and builds the
+# documentation strictly; `make docs` serves the documentation locally).
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test test-quick lint setup benchmark regress reference clean
+.PHONY: run test test-quick lint docs setup benchmark regress reference clean
 
 setup: $(STAMP)
 
@@ -33,7 +34,13 @@ lint: $(STAMP)
 	echo "ruff check ."; $(BIN)/ruff check . || status=1; \
 	echo "ruff format --check ."; $(BIN)/ruff format --check . || status=1; \
 	echo "snakefmt --check Snakefile workflow/"; $(BIN)/snakefmt --check Snakefile workflow/ || status=1; \
+	echo "mkdocs build --strict"; $(BIN)/mkdocs build --strict --quiet || status=1; \
 	exit $$status
+
+# the documentation (mkdocs.yml, docs/) at http://127.0.0.1:8000, rebuilt on every change;
+# `make lint` builds it into results/site
+docs: $(STAMP)
+	$(BIN)/mkdocs serve
 
 benchmark: $(STAMP)
 	$(BIN)/python benchmarks/bench_cases.py

@@ -9,7 +9,7 @@ every compilation; warm runs reuse it.
 Published-script reference on this 2-core machine: Fréedericksz ≈ 300 s cold
 (≈ 250 s compiling one form) and 56 s solving; bending 23 min (gave up at
 4.9 kV); buckling 27 min (gave up at 5.4 kV). The bilayer cases end where a
-cell collapses (status `collapsed`, exit code 4; see README, Numerics):
+cell collapses (status `collapsed`, exit code 4; see docs/numerics.md):
 
     python benchmarks/bench_cases.py --cases bending-published buckling-published --ranks 1 2 --modes cold
 

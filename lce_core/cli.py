@@ -1,8 +1,8 @@
 """Command line: `lce run CASE.yaml --out DIR`, `lce show CASE.yaml`, `lce plot DIR ...`,
-`lce fit DATA.csv --case CASE.yaml`.
+`lce fit DATA.csv --case CASE.yaml`, `lce regress NEW.csv REFERENCE.csv`.
 
-Threshold tables are compared with a reference by the workflow (`snakemake --cores 2
-regress`) or by `python workflow/scripts/threshold_regression.py NEW.csv REFERENCE.csv`."""
+Each command imports what it needs when it runs: `show` and `regress` load no
+solver (dolfinx, PETSc, MPI), so they work on a login node."""
 
 from __future__ import annotations
 
@@ -101,8 +101,16 @@ def cmd_fit(args):
 
 
 def main(argv=None):
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["regress"]:  # its own parser (lce_core.analysis.regression)
+        from lce_core.analysis.regression import main as regress
+
+        return regress(argv[1:])
     ap = argparse.ArgumentParser(prog="lce", description="Electro-viscoelastic nematic LCE simulations")
     sub = ap.add_subparsers(dest="command", required=True)
+    sub.add_parser(
+        "regress", help="compare a threshold table with a reference, threshold by threshold (lce regress -h)"
+    )
     r = sub.add_parser("run", help="run one case file")
     r.add_argument("case")
     r.add_argument("--out", required=True, help="output directory")

@@ -7,25 +7,22 @@ is the aggregation's (every threshold column) and is compared with the
 tolerances of the default config's `regression` section, as the default sweep
 is (`make reference` regenerates both references).
 
-The comparison itself is the workflow's (workflow/scripts/threshold_regression.py,
-importable as `rg` from here).
+The comparison itself is the workflow's (lce_core.analysis.regression, re-exported
+as `rg` from here).
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 import tempfile
 from pathlib import Path
 
 import pandas as pd
 import yaml
 
+from lce_core.analysis import regression as rg  # noqa: F401  (re-exported for the tests)
+
 ROOT = Path(__file__).resolve().parent.parent
-SCRIPTS = ROOT / "workflow" / "scripts"
-if str(SCRIPTS) not in sys.path:
-    sys.path.insert(0, str(SCRIPTS))
-import threshold_regression as rg  # noqa: E402, F401  (re-exported for the tests)
 
 REFERENCE = ROOT / "tests" / "reference" / "thresholds-coarse.csv"
 CONFIG = ROOT / "config" / "config.yaml"

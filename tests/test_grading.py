@@ -7,6 +7,7 @@ from mpi4py import MPI
 
 from lce_core.cases import setup_for
 from lce_core.fem import grading
+from lce_core.fem.boundary import rectangle_mesh
 from lce_core.params.case import build_case
 
 
@@ -63,7 +64,7 @@ def test_a_knot_inside_the_axis_is_kept_and_cells_cluster_on_both_sides():
 def _mesh(case_type, **geometry):
     case = build_case({"case": case_type, "geometry": geometry})
     setup = setup_for(case)
-    return case, setup, setup.mesh(MPI.COMM_SELF)
+    return case, setup, rectangle_mesh(setup, MPI.COMM_SELF)
 
 
 @pytest.mark.parametrize("case_type", ["freedericksz", "uniaxial", "compression"])

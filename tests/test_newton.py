@@ -93,12 +93,35 @@ def test_a_failed_factorisation_is_named_with_the_mumps_code():
     """A linear-solver failure says what MUMPS reported (here a zero pivot: singular)."""
     from types import SimpleNamespace
 
+    from lce_core.solve import mumps
     from lce_core.solve.newton import NewtonSolver
 
     singular = _mumps_lu([1.0, 0.0, 2.0])
     assert singular.getConvergedReason() < 0
+    message = " (MUMPS INFOG(1) = -10: numerically singular matrix)"
+    assert mumps.factor_error(singular.getPC()) == message
     fake = SimpleNamespace(snes=SimpleNamespace(getKSP=lambda: singular))
-    assert NewtonSolver._factor_error(fake) == " (MUMPS INFOG(1) = -10: numerically singular matrix)"
+    assert NewtonSolver._factor_error(fake) == message  # what a failed step reports
     regular = _mumps_lu([1.0, 3.0, 2.0])
     assert regular.getConvergedReason() > 0
+    assert mumps.factor_error(regular.getPC()) == ""
     assert NewtonSolver._factor_error(SimpleNamespace(snes=SimpleNamespace(getKSP=lambda: regular))) == ""
+
+
+def test_the_lu_ordering_and_scaling_controls_are_for_one_rank_only():
+    """AMD ordering and column scaling on a serial factorisation; on more ranks MUMPS's
+    automatic choices (the same controls ran short of workspace there)."""
+    from types import SimpleNamespace
+
+    from lce_core.solve import mumps
+
+    assert mumps.lu_options(PETSc.COMM_SELF) == {7: 0, 8: 3}
+    assert mumps.lu_options(SimpleNamespace(size=2)) == {}
+    ksp = _mumps_lu([1.0, 3.0, 2.0])
+    A, _ = ksp.getOperators()
+    fresh = PETSc.KSP().create(PETSc.COMM_SELF)
+    mumps.use_lu(fresh)
+    mumps.set_lu_controls(fresh, A)
+    factor = fresh.getPC().getFactorMatrix()
+    assert (factor.getMumpsIcntl(7), factor.getMumpsIcntl(8)) == (0, 3)
+    assert not PETSc.Options().hasName("mat_mumps_icntl_7")  # on the factor, not in the database

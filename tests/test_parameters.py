@@ -1,12 +1,15 @@
 """Case files: presets resolve, bad input is refused with a message naming the field."""
 
 import math
+import re
 from pathlib import Path
 
 import pytest
 import yaml
 
-from lce_core.params.case import BRANCH_FIELDS, SECTIONS, UPPER_BOUNDS, ParameterError, build_case, load_case
+from lce_core.cases import CASE_TYPES
+from lce_core.params import PRESETS, SECTIONS, Branch, ParameterError, build_case, load_case, reference
+from lce_core.params.validate import check_section
 from lce_core.study.sweeps import expand
 
 CASES = Path(__file__).resolve().parent.parent / "config" / "cases"
@@ -69,40 +72,34 @@ def test_quadrature_degree_400_is_refused_naming_the_range_and_the_reason():
 
 
 def _numeric_fields():
-    """(section, name, case mapping setting the field to a value) for every numeric field."""
-    for sec, fields in SECTIONS.items():
-        for name, (_, _, kind, _) in fields.items():
-            if kind in (int, float):
-                yield f"{sec}.{name}", kind, fields[name][3], (lambda v, s=sec, n=name: {s: {n: v}})
-    for name, (_, _, kind, _) in BRANCH_FIELDS.items():
-        other = {"mu": 1e6, "tau": 1.0}
+    """(key as messages name it, its Spec, case mapping setting the field to a value) for every numeric field."""
+    for sec, section in SECTIONS.items():
+        for name, spec in section.specs().items():
+            if spec.kind in ("real", "whole"):
+                yield f"{sec}.{name}", spec, (lambda v, s=sec, n=name: {s: {n: v}})
+    other = {"mu": 1e6, "tau": 1.0}
+    for name, spec in Branch.specs().items():
         yield (
-            f"material.branches.{name}",
-            kind,
-            BRANCH_FIELDS[name][3],
-            lambda v, n=name, o=other: {"material": {"branches": [dict(o, **{n: v})]}},
+            f"material.branches[0].{name}",
+            spec,
+            lambda v, n=name: {"material": {"branches": [dict(other, **{n: v})]}},
         )
 
 
-# Bounds that build_case narrows to an open interval: the value at the bound is refused too.
-OPEN = {"geometry.electrode_height"}
-
-
-@pytest.mark.parametrize("key, kind, lower, case", [pytest.param(*f, id=f[0]) for f in _numeric_fields()])
-def test_every_numeric_field_has_a_range_that_is_enforced_at_its_bounds(key, kind, lower, case):
-    assert key in UPPER_BOUNDS, f"{key} has no upper bound"
-    upper, why = UPPER_BOUNDS[key]
-    assert lower is not None, f"{key} has no lower bound"
-    field = key.replace("branches.", "branches[0].")
-    for bound, outward in ((lower, -math.inf), (upper, math.inf)):
-        outside = bound + (1 if outward > 0 else -1) if kind is int else math.nextafter(bound, outward)
+@pytest.mark.parametrize("key, spec, case", [pytest.param(*f, id=f[0]) for f in _numeric_fields()])
+def test_every_numeric_field_has_a_range_that_is_enforced_at_its_bounds(key, spec, case):
+    assert spec.lower is not None, f"{key} has no lower bound"
+    assert spec.upper is not None and spec.why, f"{key} has no upper bound with its reason"
+    for bound, is_open, outward in ((spec.lower, spec.lower_open, -math.inf), (spec.upper, spec.upper_open, math.inf)):
+        step = 1 if outward > 0 else -1
+        outside = bound + step if spec.kind == "whole" else math.nextafter(bound, outward)
         with pytest.raises(ParameterError) as err:
             build_case({"case": "freedericksz", **case(outside)})
-        assert field in str(err.value) and why in str(err.value), str(err.value)
-        if key in OPEN:
-            inside = math.nextafter(bound, -outward)
-            with pytest.raises(ParameterError):
+        assert key in str(err.value) and spec.why in str(err.value), str(err.value)
+        if is_open:
+            with pytest.raises(ParameterError, match=re.escape(key)):
                 build_case({"case": "freedericksz", **case(bound)})
+            inside = bound - step if spec.kind == "whole" else math.nextafter(bound, -outward)
         else:
             inside = bound
         build_case({"case": "freedericksz", **case(inside)})
@@ -145,3 +142,84 @@ def test_stopping_at_an_instability_needs_the_stability_analysis(tmp_path):
     assert load_case(f, {"numerics.stability": "inertia"}).numerics["stop_at"] == "pullin"
     with pytest.raises(ParameterError, match="numerics.stop_at must be one of never, critical, pullin"):
         load_case(f, {"numerics.stop_at": "crease"})
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+@pytest.mark.parametrize("case", CASE_TYPES)
+def test_every_case_type_under_every_preset_resolves_to_declared_parameters(case, preset):
+    c = build_case({"case": case, "preset": preset})
+    for name, section in SECTIONS.items():
+        assert set(getattr(c, name)) <= set(section.model_fields)
+        section.model_validate(section.defaults())  # the defaults pass their own declarations
+
+
+def _override_sites(schema, config, where=""):
+    """(where, mapping, its schema) of every mapping of a workflow config that its schema
+    describes as overrides `section.key: value` (sweeps' set and grid, comparison runs,
+    convergence levels)."""
+    if "section.key" in schema.get("description", "") and isinstance(config, dict):
+        yield where, config, schema
+    elif isinstance(config, dict):
+        for key, value in config.items():
+            sub = schema.get("properties", {}).get(key, schema.get("additionalProperties"))
+            if isinstance(sub, dict):
+                yield from _override_sites(sub, value, f"{where}.{key}")
+    elif isinstance(config, list) and isinstance(schema.get("items"), dict):
+        for i, value in enumerate(config):
+            yield from _override_sites(schema["items"], value, f"{where}[{i}]")
+
+
+DECLARED = {f"{sec}.{name}" for sec, section in SECTIONS.items() for name in section.model_fields}
+
+
+@pytest.mark.parametrize("config", sorted((ROOT / "config").glob("*.yaml")), ids=lambda p: p.name)
+def test_every_override_in_a_workflow_config_is_a_declared_parameter_with_a_valid_value(config):
+    """The schema says where a workflow config overrides case parameters; the keys
+    there are the declared ones, and each value passes its declaration alone."""
+    schema = yaml.safe_load((ROOT / "workflow" / "schemas" / "config.schema.yaml").read_text())
+    sites = list(_override_sites(schema, yaml.safe_load(config.read_text())))
+    assert sites, f"{config.name}: no overrides found (has the schema's wording changed?)"
+    for where, overrides, site in sites:
+        names = site.get("propertyNames", {})  # should the schema ever list the keys, they are the declared ones
+        assert set(names.get("enum", DECLARED)) == DECLARED
+        assert all(re.fullmatch(names.get("pattern", ".*"), k) for k in DECLARED)
+        for key, value in overrides.items():
+            assert key in DECLARED, f"{config.name}{where}: {key} is not a declared parameter"
+            sec, _, name = key.partition(".")
+            values = value if site.get("additionalProperties", {}).get("type") == "array" else [value]
+            for v in values:  # ParameterError names the key if the value is refused
+                check_section(sec, SECTIONS[sec], {name: v})
+
+
+def test_the_reference_lists_every_parameter_with_its_unit_and_range():
+    text = reference.markdown()
+    for sec, section in SECTIONS.items():
+        for spec in section.specs().values():
+            row = next(line for line in text.splitlines() if line.startswith(f"| `{sec}.{spec.name}` |"))
+            assert spec.bounds in row and spec.description.split(" (")[0] in row.replace("\\|", "|")
+            assert f"| {spec.unit} |" in row
+    assert "| `material.branches[i].tau` | — | s | (0, 1e+12] |" in text
+    assert "| `geometry.electrode_height` | 0.5 | 1 | (0, 1) |" in text
+
+
+@pytest.mark.parametrize(
+    "data, message",
+    [
+        (
+            {"material": {"branches": [{"mu": 1.0, "tau": 1.0, "eta": 2.0}]}},
+            "material.branches[0] must have exactly the keys mu [Pa], tau [s]",
+        ),
+        ({"material": {"branches": 3}}, "material.branches must be a list of {mu, tau} mappings, got 3"),
+        ({"material": {"branches": [{"mu": 1.0, "tau": 0.0}]}}, "material.branches[0].tau must lie in (0, 1e+12] s"),
+        ({"material": {"mu0": float("inf")}}, "material.mu0 must be a finite number [Pa]"),
+        ({"numerics": {"petsc_options": {"ksp_type": ["preonly"]}}}, "numerics.petsc_options must be a mapping"),
+        ({"numerics": {"inertia": 1}}, "numerics.inertia must be true or false"),
+        ({"loading": {"steps": "3"}}, "loading.steps must be a number [1]"),
+        ({"geometry": "fine"}, "geometry must be a mapping of Lx, aspect_ratio"),
+        ({"numerics": {"quadrature_degree": 0, "quadrature": 4}}, "unknown key numerics.quadrature; allowed: "),
+    ],
+)
+def test_a_refusal_is_one_line_from_the_declaration(data, message):
+    with pytest.raises(ParameterError) as err:
+        build_case({"case": "freedericksz", **data})
+    assert message in str(err.value) and "\n" not in str(err.value)

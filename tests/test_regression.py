@@ -1,5 +1,5 @@
-"""Regression of threshold tables: the comparison (pure pandas, workflow/scripts/threshold_regression.py)
-and the quick coarse sweep."""
+"""Regression of threshold tables: the comparison (pure pandas, lce_core.analysis.regression),
+its command line and rule bodies, and the quick coarse sweep."""
 
 import subprocess
 import sys
@@ -7,7 +7,9 @@ import sys
 import pandas as pd
 import pytest
 from regression_support import REFERENCE as COARSE_REFERENCE
-from regression_support import ROOT, SCRIPTS, compute, regression_section, rg
+from regression_support import ROOT, compute, regression_section
+
+from lce_core.analysis import regression as rg
 
 DEFAULT_REFERENCE = ROOT / "tests" / "reference" / "thresholds.csv"
 CASE_TYPES = {"freedericksz", "bending", "buckling", "uniaxial"}
@@ -199,13 +201,32 @@ def test_the_command_line_exits_non_zero_naming_the_threshold(tmp_path, referenc
     assert {"sweep", "run", "threshold", "reference", "value", "difference", "tolerance", "ok"} <= set(written)
     assert (~written["ok"]).sum() == 1
     # as a program: exit code 1, and 2 for a config without tolerances
-    script = str(SCRIPTS / "threshold_regression.py")
-    r = subprocess.run(
-        [sys.executable, script, str(new_path), str(ref_path), "--config", config], capture_output=True, text=True
-    )
+    program = [sys.executable, "-m", "lce_core.analysis.regression", str(new_path), str(ref_path), "--config"]
+    r = subprocess.run([*program, config], capture_output=True, text=True)
     assert r.returncode == 1 and f"{sweep}/{run} buckling_critical_kV" in r.stderr
     paper = str(ROOT / "config" / "paper.yaml")  # no regression section
-    r = subprocess.run(
-        [sys.executable, script, str(new_path), str(ref_path), "--config", paper], capture_output=True, text=True
-    )
+    r = subprocess.run([*program, paper], capture_output=True, text=True)
     assert r.returncode == 2 and "no regression section" in r.stderr
+
+
+def test_the_rule_bodies_write_the_table_and_fail_naming_the_threshold(tmp_path, reference, capsys):
+    """`regression` writes the comparison whatever its outcome; `regress` reads it and fails."""
+    ref_path = tmp_path / "reference.csv"
+    reference.to_csv(ref_path, index=False)
+    old = float(reference.loc[reference["case"] == "buckling", "buckling_critical_kV"].iloc[0])
+    new, sweep, run = _perturb(reference, "buckling", "buckling_critical_kV", f"{old - 0.5:.6f}")
+    new_path = tmp_path / "new.csv"
+    new.to_csv(new_path, index=False)
+    for table, code in ((ref_path, 0), (new_path, 1)):
+        out, log = tmp_path / "results" / "regression.csv", tmp_path / "regression.log"
+        written = rg.write_regression(table, ref_path, regression_section(), out, log)
+        assert (~rg.read_comparison(out)["ok"]).sum() == (~written["ok"]).sum() == code
+        assert "== runs × thresholds per case type" in log.read_text()
+        check_log = tmp_path / "regress.log"
+        assert rg.check_regression(out, check_log) == code
+        captured = capsys.readouterr()
+        if code:
+            assert f"{sweep}/{run} buckling_critical_kV" in captured.err
+            assert "regress: 1 failed comparison(s)" in check_log.read_text()
+        else:
+            assert "within tolerance" in captured.out and "within tolerance" in check_log.read_text()

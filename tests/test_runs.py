@@ -140,7 +140,7 @@ def test_a_divergence_right_after_a_named_instability_says_so():
     nominal steps of the load where Newton gave up, and only then."""
     from types import SimpleNamespace
 
-    from lce_core.run.runner import _Diverged
+    from lce_core.run.runner import diverged
 
     setup = SimpleNamespace(electric=True, load_value=lambda t: t)  # load = t (nondimensional)
     solver = SimpleNamespace(t=4.6429, setup=setup, scales=SimpleNamespace(potential=1000.0, length=1e-4))
@@ -148,15 +148,17 @@ def test_a_divergence_right_after_a_named_instability_says_so():
     fold = SimpleNamespace(
         load=4.6387, instability="director-fold", mode=0, eigenvalue=-0.238, location=(3.3, 0.3), vector=None
     )
-    message = str(_Diverged(solver, SimpleNamespace(events=[fold]), dt_nom=0.0075))
+    outcome = diverged(solver, SimpleNamespace(events=[fold]), dt_nom=0.0075)
+    assert outcome.code == EXIT_DIVERGED and not outcome.resumable
+    message = outcome.status
     assert message.startswith("diverged at φ = 4642.9 V (t = 4.643 s): Newton stagnated")
     assert message.endswith(
         "; director-fold at φ = 4638.7 V, eigenvalue -2.380e-01, largest amplitude near (x, y) = "
         "(0.3300, 0.0300) mm named by the stability analysis just before"
     )
     fold.load = 4.62  # three nominal steps back: not the cause
-    assert "stability analysis" not in str(_Diverged(solver, SimpleNamespace(events=[fold]), dt_nom=0.0075))
-    assert "stability analysis" not in str(_Diverged(solver, None, dt_nom=0.0075))
+    assert "stability analysis" not in diverged(solver, SimpleNamespace(events=[fold]), dt_nom=0.0075).status
+    assert "stability analysis" not in diverged(solver, None, dt_nom=0.0075).status
 
 
 @pytest.mark.slow

@@ -4,12 +4,11 @@ import math
 
 import numpy as np
 import pytest
-from dolfinx import fem
 from petsc4py import PETSc
 
 from lce_core.calibrate.material_point import MaterialPoint
 from lce_core.cases import SETUPS
-from lce_core.cases.base import Setup
+from lce_core.cases.base import Fix, Profile, Setup, everywhere
 from lce_core.params.case import build_case
 from lce_core.solve.solver import LCESolver
 
@@ -20,25 +19,11 @@ G = np.array([[0.25, 0.08], [0.04, -0.12]])
 class HomogeneousPatch(Setup):
     """Square patch with u = (F(t) - I) X on the whole boundary and φ = 0: uniform fields."""
 
-    def boundary_conditions(self, W, msh, load):
-        Vu, _ = W.sub(0).collapse()
-        self.u_bc = fem.Function(Vu)
-        self.base = fem.Function(Vu)
-        self.base.interpolate(lambda x: G @ x[:2])
-        everywhere = lambda x: np.ones(x.shape[1], dtype=bool)  # noqa: E731
-        fdim = msh.topology.dim - 1
-        from dolfinx import mesh as dmesh
+    def ramp(self, t):
+        return t / self.case.duration
 
-        facets = dmesh.locate_entities_boundary(msh, fdim, everywhere)
-        dofs_u = fem.locate_dofs_topological((W.sub(0), Vu), fdim, facets)
-        dofs_phi = fem.locate_dofs_topological(W.sub(3), fdim, facets)
-        return [
-            fem.dirichletbc(self.u_bc, dofs_u, W.sub(0)),
-            fem.dirichletbc(fem.Constant(msh, 0.0), dofs_phi, W.sub(3)),
-        ]
-
-    def on_load(self, solver, t):
-        self.u_bc.x.array[:] = (t / self.case.duration) * self.base.x.array
+    def fixes(self):
+        return [Fix("u", everywhere, Profile(lambda x: G @ x[:2], self.ramp)), Fix("phi", everywhere)]
 
     def load_value(self, t):
         return 0.0

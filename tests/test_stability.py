@@ -10,8 +10,9 @@ from mpi4py import MPI
 from lce_core.analysis.aggregate import load_history
 from lce_core.params.case import load_case
 from lce_core.run.runner import EXIT_COLLAPSED, EXIT_DIVERGED, EXIT_OK, run_case
+from lce_core.solve import mumps
 from lce_core.solve.solver import LCESolver
-from lce_core.stability.analysis import Assessment, CriticalPoint, StabilityAnalysis, StabilityMonitor
+from lce_core.stability import Assessment, CriticalPoint, StabilityAnalysis, StabilityMonitor
 
 CASES = Path(__file__).resolve().parent.parent / "config" / "cases"
 
@@ -169,6 +170,24 @@ def test_classification_tells_folds_and_localised_modes_from_global_ones():
     stab.destroy()
 
 
+def test_the_ldlt_factorisations_take_their_mumps_controls_from_the_policy():
+    """Inertia and shift-invert factorisations: the ICNTL of `mumps.ldlt_options` (null
+    pivots, whole-factor inertia, ordering, scaling, workspace) on the factor MUMPS made."""
+    solver = LCESolver(load_case(CASES / "freedericksz-published.yaml"), comm=MPI.COMM_SELF)
+    solver.update_constitutive(solver.case.duration / solver.case.loading["steps"])
+    stab = StabilityAnalysis(solver, "eigen", n_eigs=1)
+    stab.assess(eigen=False)
+    stab.assess(eigen=True)
+    wanted = mumps.ldlt_options(solver.comm)
+    assert wanted[14] == 100 and wanted[13] == 1 and wanted[24] == 1
+    for ksp in (stab._ksp, stab._eps.getST().getKSP()):
+        pc = ksp.getPC()
+        assert (pc.getType(), pc.getFactorSolverType()) == ("cholesky", "mumps")
+        factor = pc.getFactorMatrix()
+        assert {k: factor.getMumpsIcntl(k) for k in wanted} == wanted
+    stab.destroy()
+
+
 @pytest.mark.parametrize("formulation", ["two-field", "three-field"])
 @pytest.mark.parametrize(
     "name, overrides",
@@ -313,7 +332,7 @@ def test_a_rise_whose_only_new_mode_is_a_fold_is_listed_without_bisection(cache)
 
 
 def test_a_failed_bisection_step_is_retried_in_two_and_four_parts():
-    from lce_core.stability.analysis import _step_to_mid_load
+    from lce_core.stability.locate import _step_to_mid_load
 
     class Solver:
         def __init__(self, longest):

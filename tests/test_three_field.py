@@ -10,6 +10,7 @@ from petsc4py import PETSc
 from test_solver import HomogeneousPatch, _patch_case
 
 from lce_core.cases import SETUPS
+from lce_core.cases.base import Fix, Profile, everywhere
 from lce_core.model.kinematics import gradient3, modified_deformation_gradient
 from lce_core.params.case import build_case
 from lce_core.solve.solver import LCESolver
@@ -21,20 +22,10 @@ class ChargedPatch(HomogeneousPatch):
     """The homogeneous patch with φ = -s E_R y on the boundary as well: a uniform field,
     so the electric enthalpy and its torque enter the comparison."""
 
-    def boundary_conditions(self, W, msh, load):
-        bcs = super().boundary_conditions(W, msh, load)
-        Vphi, _ = W.sub(3).collapse()
-        self.phi_bc, self.phi_base = fem.Function(Vphi), fem.Function(Vphi)
-        self.phi_base.interpolate(lambda x: -E_R * x[1])
-        fdim = msh.topology.dim - 1
-        facets = dmesh.locate_entities_boundary(msh, fdim, lambda x: np.ones(x.shape[1], dtype=bool))
-        dofs = fem.locate_dofs_topological((W.sub(3), Vphi), fdim, facets)
-        bcs[1] = fem.dirichletbc(self.phi_bc, dofs, W.sub(3))  # instead of φ = 0
-        return bcs
-
-    def on_load(self, solver, t):
-        super().on_load(solver, t)
-        self.phi_bc.x.array[:] = (t / self.case.duration) * self.phi_base.x.array
+    def fixes(self):
+        fixes = super().fixes()
+        fixes[1] = Fix("phi", everywhere, Profile(lambda x: -E_R * x[1], self.ramp))  # instead of φ = 0
+        return fixes
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -176,34 +167,20 @@ class DistortedPatch(HomogeneousPatch):
     distortion), bottom clamped, the top sheared and pressed non-uniformly, sides
     free, and a potential drop across it: J = det F varies from cell to cell."""
 
-    def mesh(self, comm):
-        msh = super().mesh(comm)
-        x = msh.geometry.x
+    def map_nodes(self, x):
         inner = (x[:, 0] > 1e-9) & (x[:, 0] < 1 - 1e-9) & (x[:, 1] > 1e-9) & (x[:, 1] < 1 - 1e-9)
         dx = 0.08 * np.sin(7.0 * x[:, 0] + 3.0 * x[:, 1])
         dy = 0.08 * np.cos(5.0 * x[:, 0] - 4.0 * x[:, 1])
         x[inner, 0] += dx[inner]
         x[inner, 1] += dy[inner]
-        return msh
 
-    def boundary_conditions(self, W, msh, load):
-        Vu, _ = W.sub(0).collapse()
-        Vphi, _ = W.sub(3).collapse()
-        self.u_bc, self.base = fem.Function(Vu), fem.Function(Vu)
-        self.base.interpolate(lambda x: np.stack([0.25 * x[1] * np.sin(np.pi * x[0]), -0.15 * x[1] * x[0]]))
-        self.phi_bc, self.phi_base = fem.Function(Vphi), fem.Function(Vphi)
-        self.phi_base.interpolate(lambda x: -0.8 * x[1])
-        fdim = msh.topology.dim - 1
-        ends = dmesh.locate_entities_boundary(msh, fdim, lambda x: np.isclose(x[1], 0.0) | np.isclose(x[1], 1.0))
+    def fixes(self):
+        ends = lambda x: np.isclose(x[1], 0.0) | np.isclose(x[1], 1.0)  # noqa: E731
+        shear = lambda x: np.stack([0.25 * x[1] * np.sin(np.pi * x[0]), -0.15 * x[1] * x[0]])  # noqa: E731
         return [
-            fem.dirichletbc(self.u_bc, fem.locate_dofs_topological((W.sub(0), Vu), fdim, ends), W.sub(0)),
-            fem.dirichletbc(self.phi_bc, fem.locate_dofs_topological((W.sub(3), Vphi), fdim, ends), W.sub(3)),
+            Fix("u", ends, Profile(shear, self.ramp)),
+            Fix("phi", ends, Profile(lambda x: -0.8 * x[1], self.ramp)),
         ]
-
-    def on_load(self, solver, t):
-        s = t / self.case.duration
-        self.u_bc.x.array[:] = s * self.base.x.array
-        self.phi_bc.x.array[:] = s * self.phi_base.x.array
 
 
 def _cell_averages(s, expr):

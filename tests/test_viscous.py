@@ -108,6 +108,7 @@ def test_compiled_branch_energy_equals_the_ufl_branch_energy_with_its_derivative
     import ufl
 
     from lce_core.fem.quadrature import PointKernel, point_carrier
+    from lce_core.model.branch_kernel import BranchKernel
     from lce_core.model.kinematics import viscous_from_components
     from lce_core.model.material_model import MaterialModel
 
@@ -130,8 +131,6 @@ def test_compiled_branch_energy_equals_the_ufl_branch_energy_with_its_derivative
         return [psi, *grad] + [hess[i, j] for i in range(NG) for j in range(NG)]
 
     reference = PointKernel(qd, {"x": (NG,)}, build, None)(x=x)
-    from lce_core.fem.branches import BranchKernel
-
     compiled = BranchKernel(c).energy(x)
     scale = np.abs(reference).max(axis=0) + 1.0
     assert np.max(np.abs(compiled - reference) / scale) < 1e-12
@@ -157,3 +156,45 @@ def test_an_inverted_state_fails_the_local_update_at_its_first_evaluation(point)
     finally:
         vb.rollback()
         vb.set_g(np.tile([1.0, 0.0, 0.0, 1.0, 1.0, 0.0], (3, 1)))
+
+
+def _kernel_constants():
+    from types import SimpleNamespace
+
+    values = dict(theta0=0.6, mua_ratio=0.3, r=1.8, a0=0.3, ap=0.05, m=0.7)
+    return SimpleNamespace(**{k: SimpleNamespace(value=v) for k, v in values.items()})
+
+
+def test_the_kernel_binding_rejects_arrays_c_cannot_read_in_place():
+    """C reads and writes the buffers as they are: a wrong dtype, layout or size must be an
+    error naming the argument, never a silent copy or a read past the end."""
+    from lce_core.model.branch_kernel import NV, BranchKernel
+
+    kernel = BranchKernel(_kernel_constants())
+    nb, npts = 2, 3
+    mu, c = np.array([0.5, 1.0]), np.array([0.1, 0.2])
+    g = np.tile([1.0, 0.0, 0.0, 1.0, 1.0, 0.1], (npts, 1))
+    fv = np.tile([1.0, 0.0, 0.0, 1.0, 1.0], (nb, npts, 1))
+    dFv_dg, A = kernel.tangent(mu, c, g, fv, fv)
+    assert dFv_dg.shape == (nb, npts, NV, NG) and np.all(np.isfinite(A))
+    with pytest.raises(TypeError, match="argument Fv: a C-contiguous"):
+        kernel.tangent(mu, c, g, fv, np.asfortranarray(fv))
+    with pytest.raises(TypeError, match="argument g: .*dtype float32"):
+        kernel.tangent(mu, c, g.astype(np.float32), fv, fv)
+    with pytest.raises(ValueError, match="argument Fv_n: 30 values expected, got 24"):
+        kernel.tangent(mu, c, g, fv[..., :-1].copy(), fv)
+    with pytest.raises(TypeError, match="argument c: a numpy array"):
+        kernel.tangent(mu, [0.1, 0.2], g, fv, fv)
+
+
+def test_a_changed_header_rebuilds_the_library(tmp_path, monkeypatch):
+    """The cache key covers the local headers a C file includes, not only the file."""
+    from lce_core.model import native
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    (tmp_path / "k.h").write_text("double f(double x);\n")
+    (tmp_path / "k.c").write_text('#include "k.h"\ndouble f(double x) { return x; }\n')
+    first = native.build(tmp_path / "k.c")
+    assert native.build(tmp_path / "k.c") == first
+    (tmp_path / "k.h").write_text("double f(double);\n")
+    assert native.build(tmp_path / "k.c") != first

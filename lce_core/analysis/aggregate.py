@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 from pathlib import Path
 
@@ -11,7 +12,7 @@ import xarray as xr
 
 from lce_core.analysis import columns
 from lce_core.cases import case_type
-from lce_core.params.case import SECTIONS, units_of
+from lce_core.params import declaration, units_of
 from lce_core.study.sweeps import axis_name
 
 RESPONSES = ("lambda1", "theta", "principal_stretch", "tip_rotation", "engineering_stress", "midline_amplitude")
@@ -132,9 +133,8 @@ def aggregate(sweep: str, runs: list[dict], paths: list, n_points: int = 121):
 def _axis_attrs(runs, axis) -> dict:
     """Units and long name of a sweep axis, from the case key it varies."""
     key = next((k for k in runs[0]["overrides"] if axis_name(k) == axis), axis)
-    sec, _, name = key.partition(".")
-    spec = SECTIONS.get(sec, {}).get(name)
-    return {"units": units_of(key) or "1", "long_name": f"{key}: {spec[1]}" if spec else key}
+    spec = declaration(key)
+    return {"units": units_of(key) or "1", "long_name": f"{key}: {spec.description}" if spec else key}
 
 
 def _thresholds_as_data(ds, table, runs, axes, axis_values, load):
@@ -158,3 +158,23 @@ def write_dataset(ds: xr.Dataset, path):
     tmp = path.with_suffix(".part")
     ds.to_netcdf(tmp, engine="h5netcdf", invalid_netcdf=True)
     tmp.replace(path)
+
+
+def aggregate_sweep(sweep: str, runs: list[dict], paths: list, dataset_out, table_out, log, n_points: int = 121):
+    """Rule body of `aggregate`: `aggregate` one sweep, its dataset to `dataset_out`
+    (netCDF), its table to `table_out` (CSV); warnings and the table to `log`."""
+    with open(log, "w") as f, contextlib.redirect_stderr(f):
+        ds, table = aggregate(sweep, runs, list(paths), n_points=n_points)
+        write_dataset(ds, dataset_out)
+        table.to_csv(table_out, index=False)
+        print(table.to_string(), file=f)
+    return ds, table
+
+
+def collect_tables(paths, out, log) -> pd.DataFrame:
+    """Rule body of `thresholds`: the per-sweep threshold tables (CSV) one after the
+    other in one table (columns: the union, in order of appearance), to `out`; it to `log`."""
+    table = pd.concat([pd.read_csv(p) for p in paths], ignore_index=True, sort=False)
+    table.to_csv(out, index=False)
+    Path(log).write_text(table.to_string() + "\n")
+    return table

@@ -21,17 +21,20 @@ curve whose run has localised to the mesh scale describes cells, not the materia
 and a gap there says nothing about the formulation or mesh it was meant to judge.
 
 `comparison_sweeps` turns the config section `comparisons` into ordinary sweeps, one
-per run, as the convergence studies do with their levels.
+per run, as the convergence studies do with their levels; `write_comparison` is the
+body of the workflow's `comparison` rule.
 """
 
 from __future__ import annotations
 
+import contextlib
+import json
 import math
 
 import numpy as np
 import pandas as pd
 
-from lce_core.analysis.aggregate import RESPONSES, load_axis
+from lce_core.analysis.aggregate import RESPONSES, load_axis, load_history
 from lce_core.analysis.columns import status_kind
 from lce_core.study.sweeps import expand, one_run_sweep
 
@@ -226,3 +229,29 @@ def comparison_problem(name: str, spec: dict) -> str | None:
             return f"{where}.runs.{label} is the same case as runs.{digests[digest]}"
         digests[digest] = label
     return None
+
+
+def write_comparison(name: str, spec: dict, labels, paths, table_out, units_out, log):
+    """Rule body of `comparison`: comparison `name` (its config entry `spec`) of the
+    runs `labels` with their histories at `paths`; the table to `table_out` (CSV),
+    the units of its columns and what was compared to `units_out` (JSON); warnings
+    and the table to `log`. Returns (table, histories) for the figure
+    (`lce_core.figures.comparison.draw_comparison`)."""
+    labels = list(labels)
+    with open(log, "w") as f, contextlib.redirect_stderr(f):
+        histories = [load_history(p) for p in paths]
+        ratio = spec.get("localisation_ratio", DEFAULT_LOCALISATION_RATIO)
+        table = comparison_table(name, labels, histories, spec["reference"], spec["curves"], spec["up_to"], ratio)
+        table.to_csv(table_out, index=False)
+        units = {
+            "columns": COLUMN_UNITS,
+            "localisation_ratio": ratio,
+            "runs": {lab: dict(spec["runs"][lab]) for lab in labels},
+            "set": dict(spec.get("set", {})),
+            "case_file": spec["case"],
+            "code_version": histories[0].attrs.get("code_version", ""),
+        }
+        with open(units_out, "w") as u:
+            json.dump(units, u, indent=2, ensure_ascii=False)
+        print(table.to_string(), file=f)
+    return table, histories

@@ -38,11 +38,14 @@ extrapolation, since 1/(r^p - 1) grows without bound as p → 0.
 
 `study_sweeps` expands the config section `convergence` into ordinary sweeps,
 one per level, so the workflow simulates the levels with its run machinery (and
-shares runs identical to other sweeps' through `Case.digest`).
+shares runs identical to other sweeps' through `Case.digest`); `write_study` is the
+body of the workflow's `convergence` rule.
 """
 
 from __future__ import annotations
 
+import contextlib
+import json
 import math
 from dataclasses import dataclass
 
@@ -373,3 +376,28 @@ def study_table(case_type: str, runs: list[str], cases, rows: list[dict], thresh
                 }
             )
     return pd.DataFrame(out, columns=COLUMNS), measure
+
+
+def write_study(name: str, study: dict, runs: list[str], overrides: list[dict], paths, table_out, units_out, log):
+    """Rule body of `convergence`: study `name` (its config entry `study`) of the level
+    runs `runs` (their case overrides `overrides`, histories at `paths`, coarse to fine);
+    the table to `table_out` (CSV), the units of its columns, the measure and each
+    threshold's unit to `units_out` (JSON); warnings and the table to `log`. Returns
+    (table, measure) for the figure (`lce_core.figures.convergence`)."""
+    from lce_core.analysis.aggregate import load_history, run_thresholds
+    from lce_core.params.case import load_case
+
+    with open(log, "w") as f, contextlib.redirect_stderr(f):
+        rows = [run_thresholds(load_history(p)) for p in paths]  # the aggregation's thresholds
+        cases = [load_case(study["case"], o) for o in overrides]
+        table, measure = study_table(cases[0].case, list(runs), cases, rows, study["thresholds"], study.get("measure"))
+        table.to_csv(table_out, index=False)
+        units = {
+            "columns": COLUMN_UNITS,
+            "measure": measure,
+            "thresholds": dict(zip(table["threshold"], table["unit"])),
+        }
+        with open(units_out, "w") as u:
+            json.dump(units, u, indent=2, ensure_ascii=False)
+        print(table.to_string(), file=f)
+    return table, measure

@@ -1,15 +1,67 @@
-"""Common parts of the case types (nondimensional: lengths in Ly)."""
+"""Common parts of the case types (nondimensional: lengths in Ly).
+
+A case type describes its problem; it builds nothing. Its geometry is the
+rectangle [0, Lx/Ly] × [0, 1] with the knots where cells cluster
+(`grading_knots`) and an optional map of the node coordinates (`map_nodes`); its
+Dirichlet conditions are `Fix` records (`fixes`). `lce_core.fem.boundary`
+turns both into dolfinx objects, so this package, and the parameters built on
+it, load without dolfinx or PETSc.
+"""
 
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
+from dataclasses import dataclass
 
-import dolfinx_solver  # noqa: F401  (sets up PETSc; must precede dolfinx)
 import numpy as np
-from dolfinx import fem, mesh
 
 from lce_core.cases import thresholds as th
-from lce_core.fem import grading
+
+TOL = 1e-8  # nondimensional distance within which a node lies on a line
+
+
+def on_x(value):
+    """Marker of the line x = value (nondimensional coordinates)."""
+    return lambda x: np.isclose(x[0], value, atol=TOL)
+
+
+def on_y(value):
+    """Marker of the line y = value."""
+    return lambda x: np.isclose(x[1], value, atol=TOL)
+
+
+def everywhere(x):
+    return np.ones(x.shape[1], dtype=bool)
+
+
+@dataclass(frozen=True)
+class Profile:
+    """A prescribed field u = scale(t) · shape(X): `shape` maps coordinates (3, n) to
+    values, interpolated once; `scale` is a function of the time t [s]."""
+
+    shape: Callable
+    scale: Callable[[float], float]
+
+
+@dataclass(frozen=True)
+class Fix:
+    """One Dirichlet condition of a case type.
+
+    field: "u", "theta" or "phi"; component: 0 or 1 for one component of u, None
+    for the whole field. where: marker on the nondimensional coordinates.
+    entities: "boundary" (boundary facets), "facets" (every facet, the interior
+    ones too) or "vertices". value: a number, "load" (the ramped load, e.g. the
+    electrode potential φ̃), a function of the time t [s] (a number each step),
+    or a `Profile`. name: to refer to the dofs later (reactions).
+    """
+
+    field: str
+    where: Callable
+    value: float | str | Callable | Profile = 0.0
+    component: int | None = None
+    entities: str = "boundary"
+    name: str = ""
 
 
 class Setup:
@@ -17,12 +69,13 @@ class Setup:
 
     Coordinates are nondimensional (x/Ly, y/Ly); the sample is [0, Lx/Ly] × [0, 1].
     The class attributes and class methods describe the case type before any
-    mesh exists (presets, duration, thresholds of its histories).
+    case exists (presets, duration, thresholds of its histories).
     """
 
     name = ""  # the `case` key of case files
     plane_stress = False
     electric = True  # loaded by the potential of an electrode (else by a stretch)
+    clamped_ends: tuple[str, ...] = ()  # "left", "right": where graded meshes cluster in x
 
     @classmethod
     def preset(cls, preset: str, values: dict) -> dict:
@@ -47,13 +100,15 @@ class Setup:
         self.ly = 1.0
 
     # -- geometry -------------------------------------------------------
-    def mesh(self, comm):
-        g = self.case.geometry
-        cell = mesh.CellType.quadrilateral if g["cell"] == "quadrilateral" else mesh.CellType.triangle
-        msh = mesh.create_rectangle(
-            comm, [np.array([0.0, 0.0]), np.array([self.lx, self.ly])], [g["nx"], g["ny"]], cell
-        )
-        return grading.grade(msh, self.case, self.lx, self.ly)  # geometry.grading (1: uniform)
+    def grading_knots(self):
+        """(x knots, y knots) where a graded mesh (`geometry.grading`) clusters its cells,
+        in the uniform mesh's coordinates: the clamped ends in x, the electrodes in y."""
+        xs = [{"left": 0.0, "right": self.lx}[side] for side in self.clamped_ends]
+        ys = [0.0, self.ly] if self.electric else []
+        return xs, ys
+
+    def map_nodes(self, x):
+        """Move the node coordinates x (n, 3) of the graded rectangle in place (default: none)."""
 
     # -- loading --------------------------------------------------------
     def load_value(self, t):
@@ -63,45 +118,20 @@ class Setup:
             return ld["rate"] * t
         return 1.0 + ld["strain_rate"] * t
 
-    def on_load(self, solver, t):
-        """Update boundary data that is not the `load` Constant itself (before each step)."""
+    def fixes(self) -> list[Fix]:
+        """The Dirichlet conditions, in the order they are applied."""
+        raise NotImplementedError
+
+    @staticmethod
+    def clamp(where) -> list[Fix]:
+        """u = 0 on the boundary facets where `where` holds (both components)."""
+        return [Fix("u", where, component=i) for i in range(2)]
 
     def probe_points(self):
         """Probe name → nondimensional point; λ1 at (Lx/2, Ly/2), θ at (Lx/2, 3Ly/4)."""
         return {"lambda1": (0.5 * self.lx, 0.5 * self.ly), "theta": (0.5 * self.lx, 0.75 * self.ly)}
 
-    # -- helpers for subclasses ----------------------------------------
-    @staticmethod
-    def facets(msh, marker):
-        fdim = msh.topology.dim - 1
-        return mesh.locate_entities_boundary(msh, fdim, marker)
-
-    @staticmethod
-    def dofs_on(W_sub, msh, marker, boundary=True):
-        """Dofs of a (sub)space on the facets (or entities) where marker holds."""
-        fdim = msh.topology.dim - 1
-        if boundary:
-            ents = mesh.locate_entities_boundary(msh, fdim, marker)
-            return fem.locate_dofs_topological(W_sub, fdim, ents)
-        msh.topology.create_connectivity(fdim, msh.topology.dim)
-        ents = mesh.locate_entities(msh, fdim, marker)
-        return fem.locate_dofs_topological(W_sub, fdim, ents)
-
-    def clamp(self, W, msh, marker):
-        """u = 0 on the boundary facets where marker holds (both components)."""
-        zero = fem.Constant(msh, 0.0)
-        Wu = W.sub(0)
-        return [fem.dirichletbc(zero, self.dofs_on(Wu.sub(i), msh, marker), Wu.sub(i)) for i in range(2)]
-
-    @staticmethod
-    def vertex_dofs(W_sub, msh, marker):
-        verts = mesh.locate_entities(msh, 0, marker)
-        return fem.locate_dofs_topological(W_sub, 0, verts)
-
-    def boundary_conditions(self, W, msh, load):
-        """Dirichlet conditions; `load` is the Constant holding the current load value."""
-        raise NotImplementedError
-
+    # -- history --------------------------------------------------------
     def extra_history(self, solver):
         """Case-specific values recorded at every step (name → value or array)."""
         return {}

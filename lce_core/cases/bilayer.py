@@ -9,15 +9,18 @@ y = y_e whatever the number of cells.
 import math
 
 import numpy as np
-from dolfinx import fem
 
 from lce_core.cases import tables
 from lce_core.cases import thresholds as th
-from lce_core.cases.base import Setup, director_thresholds
+from lce_core.cases.base import Fix, Setup, director_thresholds, on_x, on_y
+
+
+def electrode_row(ny: int, electrode_height: float) -> int:
+    """The node row k that the mesh puts on y_e: round(y_e/Ly · ny), kept inside."""
+    return min(max(round(electrode_height * ny), 1), ny - 1)
 
 
 class Bilayer(Setup):
-    clamped_right = False
     published_mesh = {}  # the published scripts' mesh of the subclass
 
     @classmethod
@@ -33,36 +36,29 @@ class Bilayer(Setup):
     def y_e(self):
         return self.case.geometry["electrode_height"] * self.ly
 
-    def mesh(self, comm):
-        msh = super().mesh(comm)
+    def grading_knots(self):
+        xs, ys = super().grading_knots()
+        geo = self.case.geometry
+        ys.append(self.ly * electrode_row(geo["ny"], geo["electrode_height"]) / geo["ny"])
+        return xs, ys
+
+    def map_nodes(self, x):
         ny = self.case.geometry["ny"]
-        k = min(max(round(self.case.geometry["electrode_height"] * ny), 1), ny - 1)
+        k = electrode_row(ny, self.case.geometry["electrode_height"])
         yk, ye = k / ny, self.y_e
-        x = msh.geometry.x
         y = x[:, 1].copy()
         # piecewise-linear map [0, yk] → [0, ye], [yk, 1] → [ye, 1]: node row k sits on y_e
         x[:, 1] = np.where(y <= yk, y * ye / yk, ye + (y - yk) * (1.0 - ye) / (1.0 - yk))
-        return msh
 
-    def boundary_conditions(self, W, msh, load):
-        tol = 1e-8
-        lx, ly, ye = self.lx, self.ly, self.y_e
-        zero = fem.Constant(msh, 0.0)
-        Wphi = W.sub(3)
-        left = lambda x: np.isclose(x[0], 0.0, atol=tol)  # noqa: E731
-        right = lambda x: np.isclose(x[0], lx, atol=tol)  # noqa: E731
-        top = lambda x: np.isclose(x[1], ly, atol=tol)  # noqa: E731
-        bottom = lambda x: np.isclose(x[1], 0.0, atol=tol)  # noqa: E731
-        middle = lambda x: np.isclose(x[1], ye, atol=tol)  # noqa: E731
-        bcs = self.clamp(W, msh, left)
-        if self.clamped_right:
-            bcs += self.clamp(W, msh, right)
-        bcs += [
-            fem.dirichletbc(load, self.dofs_on(Wphi, msh, top), Wphi),
-            fem.dirichletbc(zero, self.dofs_on(Wphi, msh, middle, boundary=False), Wphi),
-            fem.dirichletbc(zero, self.dofs_on(Wphi, msh, bottom), Wphi),
+    def fixes(self):
+        out = self.clamp(on_x(0.0))
+        if "right" in self.clamped_ends:
+            out += self.clamp(on_x(self.lx))
+        return out + [
+            Fix("phi", on_y(self.ly), "load"),
+            Fix("phi", on_y(self.y_e), entities="facets"),
+            Fix("phi", on_y(0.0)),
         ]
-        return bcs
 
     def extra_points(self):
         return {}
@@ -85,6 +81,7 @@ class Bending(Bilayer):
     """Cantilever: left edge clamped; tip displacement and rotation recorded."""
 
     name = "bending"
+    clamped_ends = ("left",)
     published_mesh = {"nx": 80, "ny": 8, "cell": "triangle"}
 
     @classmethod
@@ -127,7 +124,7 @@ class Buckling(Bilayer):
     """Both lateral edges clamped; transverse displacement of the mid-line recorded."""
 
     name = "buckling"
-    clamped_right = True
+    clamped_ends = ("left", "right")
     published_mesh = {"nx": 100, "ny": 10, "cell": "quadrilateral"}
 
     @classmethod

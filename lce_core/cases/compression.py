@@ -12,14 +12,14 @@ higher). Shear deformation lowers both by a few per cent at L/h = 20.
 """
 
 import numpy as np
-from dolfinx import fem
 
-from lce_core.cases.base import Setup
+from lce_core.cases.base import Fix, Setup, everywhere, on_x
 
 
 class Compression(Setup):
     name = "compression"
     electric = False
+    clamped_ends = ("left", "right")
 
     @classmethod
     def preset(cls, preset, values):
@@ -48,29 +48,18 @@ class Compression(Setup):
         """Imposed stretch λ = 1 - (strain rate) t."""
         return 1.0 - self.case.loading["strain_rate"] * t
 
-    def boundary_conditions(self, W, msh, load):
-        tol = 1e-8
-        lx = self.lx
-        self.push = fem.Constant(msh, 0.0)
-        zero = fem.Constant(msh, 0.0)
-        theta0 = fem.Constant(msh, float(np.radians(self.case.material["theta0"])))
-        Wu, Wth, Wphi = W.sub(0), W.sub(2), W.sub(3)
-        left = lambda x: np.isclose(x[0], 0.0, atol=tol)  # noqa: E731
-        right = lambda x: np.isclose(x[0], lx, atol=tol)  # noqa: E731
-        everywhere = lambda x: np.ones(x.shape[1], dtype=bool)  # noqa: E731
-        bcs = self.clamp(W, msh, left) + [
-            fem.dirichletbc(self.push, self.dofs_on(Wu.sub(0), msh, right), Wu.sub(0)),
-            fem.dirichletbc(zero, self.dofs_on(Wu.sub(1), msh, right), Wu.sub(1)),
-            fem.dirichletbc(theta0, self.dofs_on(Wth, msh, everywhere, boundary=False), Wth),
-            fem.dirichletbc(zero, self.dofs_on(Wphi, msh, everywhere, boundary=False), Wphi),
+    def fixes(self):
+        push = lambda t: (self.load_value(t) - 1.0) * self.lx  # noqa: E731
+        right = on_x(self.lx)
+        out = self.clamp(on_x(0.0)) + [
+            Fix("u", right, push, component=0),
+            Fix("u", right, component=1),
+            Fix("theta", everywhere, float(np.radians(self.case.material["theta0"])), entities="facets"),
+            Fix("phi", everywhere, entities="facets"),
         ]
         if self.case.geometry["hold_midspan"]:
-            mid = lambda x: np.isclose(x[0], 0.5 * lx, atol=tol)  # noqa: E731
-            bcs.append(fem.dirichletbc(zero, self.dofs_on(Wu.sub(1), msh, mid, boundary=False), Wu.sub(1)))
-        return bcs
-
-    def on_load(self, solver, t):
-        self.push.value = (self.load_value(t) - 1.0) * self.lx
+            out.append(Fix("u", on_x(0.5 * self.lx), component=1, entities="facets"))
+        return out
 
     def probe_points(self):
         return {"lambda1": (0.25 * self.lx, 0.5 * self.ly), "theta": (0.25 * self.lx, 0.5 * self.ly)}

@@ -6,10 +6,7 @@ has u_x = 0: the x-translation is otherwise a null space of the quasi-static
 problem, and pinning it at the symmetry point changes no stress.
 """
 
-import numpy as np
-from dolfinx import fem
-
-from lce_core.cases.base import Setup, director_thresholds
+from lce_core.cases.base import Fix, Setup, director_thresholds, on_x, on_y
 
 
 class Freedericksz(Setup):
@@ -19,17 +16,12 @@ class Freedericksz(Setup):
     def thresholds(cls, ds, load):
         return director_thresholds(ds, load)
 
-    def boundary_conditions(self, W, msh, load):
-        lx, ly = self.lx, self.ly
-        tol = 1e-8
-        bottom = lambda x: np.isclose(x[1], 0.0, atol=tol)  # noqa: E731
-        top = lambda x: np.isclose(x[1], ly, atol=tol)  # noqa: E731
-        mid = lambda x: np.isclose(x[0], 0.5 * lx, atol=tol) & np.isclose(x[1], 0.0, atol=tol)  # noqa: E731
-        zero = fem.Constant(msh, 0.0)
-        Wu, Wphi = W.sub(0), W.sub(3)
+    def fixes(self):
+        bottom, top = on_y(0.0), on_y(self.ly)
+        mid = lambda x: on_x(0.5 * self.lx)(x) & bottom(x)  # noqa: E731
         return [
-            fem.dirichletbc(zero, self.dofs_on(Wu.sub(1), msh, bottom), Wu.sub(1)),
-            fem.dirichletbc(zero, self.vertex_dofs(Wu.sub(0), msh, mid), Wu.sub(0)),
-            fem.dirichletbc(load, self.dofs_on(Wphi, msh, top), Wphi),
-            fem.dirichletbc(zero, self.dofs_on(Wphi, msh, bottom), Wphi),
+            Fix("u", bottom, component=1),
+            Fix("u", mid, component=0, entities="vertices"),
+            Fix("phi", top, "load"),
+            Fix("phi", bottom),
         ]

@@ -1,12 +1,12 @@
 """Parameter tables of the paper and of the published scripts (SI units).
 
-Pure data: the presets of `lce_core.parameters` and the case types'
+Pure data: the presets of `lce_core.params.presets` and the case types'
 adjustments (`lce_core.cases`) are built from these.
 """
 
 MU0 = 0.7e6  # Pa, Table 1
 
-# Table 1; μ_a, η0 and γ1 are not in it (see `parameters._preset`)
+# Table 1; μ_a, η0 and γ1 are not in it (see `lce_core.params.presets`)
 TABLE1 = {
     "mu0": MU0,
     "bulk_ratio": 1000.0,

@@ -15,7 +15,9 @@ the consistent (condensed) tangent
 So the global system has only (u, p, θ, φ) unknowns whatever the number of
 branches, and Newton keeps its quadratic rate. Everything follows from the
 value, gradient and Hessian of the branch energy per unit modulus ψ̂(Fe, θ)
-(eq 59) by the chain rule; one compiled kernel (branches.c) serves every branch.
+(eq 59) by the chain rule; one compiled kernel serves every branch
+(`lce_core.model.branch_kernel`: branches.c and its binding). This module keeps
+the branch state at the quadrature points and hands it to that kernel.
 
 Sign: eq 71 prints -ḡ0 K̄0 inside the bracket, eq 75 and E.5 print +ḡ0 K̄0.
 Writing Ḟv = (1/η) M Fv with M = Feᵀ ∂ψ/∂Fe (eqs 44, 52, 70) and P = ∂ψ/∂Fe
@@ -26,70 +28,20 @@ cannot slip; the dissipation M:Lv (eq 51) is recorded and is ≥ 0.
 
 from __future__ import annotations
 
-import ctypes
-from pathlib import Path
-
 import numpy as np
 
 from lce_core.fem.quadrature import QuadratureData
-from lce_core.model import native
+from lce_core.model.branch_kernel import NG, NV, BranchKernel
 from lce_core.model.kinematics import block_det
 
-NG = 6  # g = (F11, F12, F21, F22, F33, θ)
-NV = 5  # block entries of F, Fe, Fv: (1,1), (1,2), (2,1), (2,2), (3,3)
 IDENTITY_FV = np.array([1.0, 0.0, 0.0, 1.0, 1.0])
-LOCAL_TOL, LOCAL_MAX_IT = 1e-12, 40  # per row: max |R| of the backward-Euler problem
+
+# NG, NV and the kernel belong to the model layer; the callers of the branch state find them here too
+__all__ = ["IDENTITY_FV", "NG", "NV", "BranchKernel", "LocalUpdateError", "ViscousBranches"]
 
 
 class LocalUpdateError(RuntimeError):
     """The pointwise backward-Euler problem of a branch did not converge."""
-
-
-class BranchKernel:
-    """The compiled update and tangent of the Maxwell branches (branches.c).
-
-    Rows are (branch, point) pairs, branch-major: row b·npts + p. The branch
-    energy ψ̂(Fe, θ) (eq 59 per unit modulus, `MaterialModel.branch_energy`)
-    is written there in closed form with its gradient and Hessian in
-    x = (Fe entries, θ); everything else is the chain rule through
-    Fe = F Fv^{-1} on the five block entries:
-
-        δFe = δF Fv^{-1}        (δF along g)
-        δFe = -Fe δFv Fv^{-1}   (δFv),   δ(Fv^{-1}) = -Fv^{-1} δFv Fv^{-1}
-        M̂ = Feᵀ P̂e,  δM̂ = δFeᵀ P̂e + Feᵀ δP̂e,  δP̂e = ∂²ψ̂/∂Fe² : δFe (+ ∂²ψ̂/∂Fe∂θ δθ)
-
-    One C call advances every row by its own Newton iteration and sums the
-    branches' stress, energy and dissipation per point: the generated UFL
-    kernels it replaces spent ~2 µs per row and iteration in expression
-    evaluation, about half of a global Newton iteration on the bilayer meshes.
-    """
-
-    CONSTANTS = ("theta0", "mua_ratio", "r", "a0", "ap", "m")  # the order of branches.c's enum
-
-    def __init__(self, consts):
-        self.source = consts
-        lib = self.lib = native.load(Path(native.__file__).with_name("branches.c"))
-        d, i, lg = ctypes.POINTER(ctypes.c_double), ctypes.c_int, ctypes.c_long
-        lib.branch_update.argtypes = [lg, i, d, d, d, ctypes.c_double, d, d, d, d, d, ctypes.c_double, i, d, d, d, d]
-        lib.branch_update.restype = lg
-        lib.branch_tangent.argtypes = [lg, i, d, d, d, d, d, d, d, d]
-        lib.branch_tangent.restype = None
-        lib.branch_energy.argtypes = [lg, d, d, d]
-        lib.branch_energy.restype = None
-
-    def constants(self):
-        return np.array([float(getattr(self.source, k).value) for k in self.CONSTANTS])
-
-    def energy(self, x):
-        """(ψ̂, ∇ψ̂ (6), ∇²ψ̂ (36)) per row of x = (Fe11, Fe12, Fe21, Fe22, Fe33, θ), (rows, 43)."""
-        x = np.ascontiguousarray(x, dtype=np.float64).reshape(-1, NG)
-        out = np.empty((x.shape[0], 1 + NG + NG * NG))
-        self.lib.branch_energy(x.shape[0], _p(self.constants()), _p(x), _p(out))
-        return out
-
-
-def _p(a):
-    return native.pointer(a)
 
 
 class ViscousBranches:
@@ -127,7 +79,8 @@ class ViscousBranches:
         self._dt = None
 
     def set_g(self, values):
-        self.g = np.asarray(values).reshape(self.qd.npoints, NG)
+        # the kernel reads g in place: C order and float64 (no copy when it already is)
+        self.g = np.ascontiguousarray(np.asarray(values, dtype=np.float64).reshape(self.qd.npoints, NG))
 
     def _branch_constants(self, dt):
         mu = np.array([m for m, _ in self.branches], dtype=np.float64)
@@ -143,34 +96,25 @@ class ViscousBranches:
         if self.kernel is None:
             self._g_last = self.g.copy()
             return
-        npts = self.qd.npoints
-        g = np.ascontiguousarray(self.g, dtype=np.float64)
-        # Predictor from the last tangent (in the C loop): the local Newton starts O(|Δg|²) off.
-        x = np.array(self.Fv, dtype=np.float64, order="C", copy=True)
-        g_last = np.ascontiguousarray(self._g_last, dtype=np.float64)
-        dFv_dg = np.ascontiguousarray(self._dFv_dg, dtype=np.float64)
-        fvn = np.ascontiguousarray(self.Fv_n, dtype=np.float64)
+        g = self.g
         mu, c = self._branch_constants(dt)
-        S, psi, D, stats = np.empty((npts, NG)), np.empty(npts), np.empty(npts), np.empty(3)
         inv_dt = 1.0 / dt if dt > 0 else 0.0
-        failed = self.kernel.lib.branch_update(
-            npts, self.nb, _p(self.kernel.constants()), _p(c), _p(mu), inv_dt, _p(g), _p(g_last), _p(dFv_dg),
-            _p(fvn), _p(x), LOCAL_TOL, LOCAL_MAX_IT, _p(S), _p(psi), _p(D), _p(stats),
-        )  # fmt: skip
-        self.local_evaluations += int(stats[0])
-        if failed:
+        # Predictor from the last tangent (in the C loop): the local Newton starts O(|Δg|²) off.
+        r = self.kernel.update(mu, c, inv_dt, g, self._g_last, self._dFv_dg, self.Fv_n, self.Fv)
+        self.local_evaluations += r.evaluations
+        if r.failed:
             # an invalid Fe (det ≤ 0, NaN) stops a row at its first evaluation
             raise LocalUpdateError(
-                f"backward-Euler update of the Maxwell branches did not converge in {failed} of "
-                f"{self.nb * npts} (branch, point) rows (|R| = {stats[2]:.2e})"
+                f"backward-Euler update of the Maxwell branches did not converge in {r.failed} of "
+                f"{self.nb * self.qd.npoints} (branch, point) rows (|R| = {r.residual:.2e})"
             )
-        self.local_iterations += int(stats[1])
-        self.Fv = x
+        self.local_iterations += r.iterations
+        self.Fv = r.Fv
         self._dt = dt
         self._g_last = g.copy()
-        self.qd.write(self.stress, S)
-        self.qd.write(self.psi, psi)
-        self.qd.write(self.dissipation, D)
+        self.qd.write(self.stress, r.S)
+        self.qd.write(self.psi, r.psi)
+        self.qd.write(self.dissipation, r.D)
 
     def assemble_tangent(self):
         """Σ_i A_i, A_i = ∂S/∂g + ∂S/∂Fv dFv/dg with dFv/dg = -(∂R/∂Fv)^{-1} ∂R/∂g,
@@ -181,15 +125,8 @@ class ViscousBranches:
         """
         if self.kernel is None:
             return
-        npts = self.qd.npoints
         mu, c = self._branch_constants(self._dt)
-        fv = np.ascontiguousarray(self.Fv, dtype=np.float64)
-        fvn = np.ascontiguousarray(self.Fv_n, dtype=np.float64)
-        dFv_dg, A = np.empty((self.nb, npts, NV, NG)), np.empty((npts, NG, NG))
-        self.kernel.lib.branch_tangent(
-            npts, self.nb, _p(self.kernel.constants()), _p(c), _p(mu), _p(self._g_last), _p(fvn), _p(fv),
-            _p(dFv_dg), _p(A),
-        )  # fmt: skip
+        dFv_dg, A = self.kernel.tangent(mu, c, self._g_last, self.Fv_n, self.Fv)
         self._dFv_dg = dFv_dg
         self.qd.write(self.tangent, A)
 

@@ -15,36 +15,16 @@ keeps the asymptotic convergence of the uniform meshes (the graded meshes are
 images of uniform ones); the largest cells (mid-segment, 1.5 times the uniform
 size with both ends clustered, 2 - 1/g with one) are where nothing concentrates.
 
-Where cells cluster, per case type (in the uniform coordinates, lengths in Ly):
-
-- y: the electrodes, i.e. the top and bottom faces of the electric cases, and
-  for the bilayers also the node row that `Bilayer.mesh` then moves to the
-  embedded electrode y_e (row k = round(y_e/Ly · ny), kept inside): that map is
-  linear on each side of the row, so the clustering moves with it and a node
-  row stays on y_e. The mechanical cases (uniaxial, compression) have none.
-- x: the clamped ends: x = 0 of the cantilever (bending); x = 0 and x = Lx
-  of the clamped-clamped bilayer (buckling), of the compressed strip and of
-  the gripped tension sample. The free-standing Fréedericksz layer has none.
+Where cells cluster is the case type's to say (`Setup.grading_knots`, in the
+uniform coordinates, lengths in Ly): in y the electrodes (top and bottom faces
+of the electric cases, and for the bilayers the node row that their node map
+then moves onto y_e, linearly on each side, so the clustering moves with it);
+in x the clamped ends (`Setup.clamped_ends`).
 """
 
 from __future__ import annotations
 
 import numpy as np
-
-CLAMPED_X = {
-    "freedericksz": (),
-    "bending": ("left",),
-    "buckling": ("left", "right"),
-    "uniaxial": ("left", "right"),
-    "compression": ("left", "right"),
-}
-ELECTRIC = ("freedericksz", "bending", "buckling")
-BILAYERS = ("bending", "buckling")
-
-
-def electrode_row(ny: int, electrode_height: float) -> int:
-    """Row of nodes that the bilayer mesh puts on y_e (as in `lce_core.cases.bilayer`)."""
-    return min(max(round(electrode_height * ny), 1), ny - 1)
 
 
 def segment_map(s, g: float, left: bool, right: bool):
@@ -77,23 +57,11 @@ def axis_map(x, length: float, knots, g: float):
     return out
 
 
-def knots(case, lx: float, ly: float = 1.0):
-    """(x knots, y knots) where cells cluster, in the uniform mesh coordinates."""
-    kind, geo = case.case, case.geometry
-    xs = [{"left": 0.0, "right": lx}[side] for side in CLAMPED_X.get(kind, ())]
-    ys = [0.0, ly] if kind in ELECTRIC else []
-    if kind in BILAYERS:
-        ys.append(ly * electrode_row(geo["ny"], geo["electrode_height"]) / geo["ny"])
-    return xs, ys
-
-
-def grade(msh, case, lx: float, ly: float = 1.0):
-    """Map the vertices of a uniform [0, lx] × [0, ly] mesh in place (g = 1: untouched)."""
-    g = float(case.geometry.get("grading", 1.0))
+def grade(x, g: float, x_knots, y_knots, lx: float, ly: float = 1.0):
+    """Map the vertex coordinates x (n, 3) of a uniform [0, lx] × [0, ly] mesh in place
+    toward the knots of each axis (g = 1: untouched)."""
     if g == 1.0:
-        return msh
-    xs, ys = knots(case, lx, ly)
-    x = msh.geometry.x
-    x[:, 0] = axis_map(x[:, 0], lx, xs, g)
-    x[:, 1] = axis_map(x[:, 1], ly, ys, g)
-    return msh
+        return x
+    x[:, 0] = axis_map(x[:, 0], lx, x_knots, g)
+    x[:, 1] = axis_map(x[:, 1], ly, y_knots, g)
+    return x

@@ -46,7 +46,7 @@ def volume_element(cell):
     P2/P1-disc is not inf-sup stable on every mesh without a cubic bubble in u;
     here K is finite (K/μ0 = 1000). On the published bending mesh the Fréedericksz
     thresholds stay within 0.34 % of two-field and θ and the tip rotation within
-    1.6 % up to 3 kV (README, Numerics); no converged reference says more yet.
+    1.6 % up to 3 kV (docs/numerics.md); no converged reference says more yet.
 
     A discontinuous p constrains J cell by cell: with J̃ in the same space the
     constraint ∫ δp (J - J̃) = 0 makes J̃ the cell-wise L² projection of J, and

@@ -8,19 +8,14 @@ curve no longer describes the material.
 
 from __future__ import annotations
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from lce_core.analysis.comparison import LOCALISATION, load_values  # noqa: E402
-from lce_core.figures.plotting import write_png  # noqa: E402
+from lce_core.analysis.comparison import DEFAULT_LOCALISATION_RATIO, LOCALISATION, load_values
+from lce_core.figures.writer import new_figure, write_figure
 
 
 def comparison_figure(labels, histories, reference: str, curves, up_to, ratio: float, out, title: str = ""):
     """Write `out` (PNG): the curves of every run, and ρ, against the load."""
     panels = list(curves) + [LOCALISATION]
-    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.6), squeeze=False)
+    fig, axes = new_figure(1, len(panels), figsize=(4.2 * len(panels), 3.6), squeeze=False)
     for k, (label, ds) in enumerate(zip(labels, histories)):
         if ds.sizes.get("time", 0) < 2:
             continue
@@ -41,4 +36,14 @@ def comparison_figure(labels, histories, reference: str, curves, up_to, ratio: f
     line = axes[0][-1].axhline(ratio, color="C3", ls="--", lw=0.8, label=f"ρ = {ratio:g}")
     axes[0][-1].legend(handles=[line], fontsize="x-small")
     axes[0][0].legend(fontsize="x-small")
-    write_png(fig, out, title)
+    write_figure(fig, out, title=title)
+
+
+def draw_comparison(name: str, spec: dict, labels, histories, out):
+    """The figure of comparison `name` (its config entry `spec`), from the histories
+    `lce_core.analysis.comparison.write_comparison` read."""
+    ratio = spec.get("localisation_ratio", DEFAULT_LOCALISATION_RATIO)
+    title = f"comparison {name} (reference {spec['reference']})"
+    return comparison_figure(
+        list(labels), histories, spec["reference"], spec["curves"], spec["up_to"], ratio, out, title
+    )

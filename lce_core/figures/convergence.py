@@ -9,13 +9,9 @@ from __future__ import annotations
 
 import math
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from lce_core.figures.plotting import write_png  # noqa: E402
+from lce_core.figures.writer import new_figure, write_figure
 
 MEASURE_LABELS = {"h": "mean cell size h [m]", "dt": r"time step $\Delta t$ [s]"}
 
@@ -52,11 +48,11 @@ def _error_panel(ax, d, measure, ext, order, note):
 def convergence_figure(table, measure: str, out, title: str = ""):
     """Write `out` (PNG) for a study table; one row of two panels per threshold."""
     names = list(dict.fromkeys(table["threshold"]))
-    fig, axes = plt.subplots(len(names), 2, figsize=(8.8, 3.0 * len(names)), squeeze=False)
+    fig, axes = new_figure(len(names), 2, figsize=(8.8, 3.0 * len(names)), squeeze=False)
     for (ax_v, ax_e), name in zip(axes, names):
         d = table[table["threshold"] == name].sort_values("level")
         ext, order, note = float(d["extrapolated"].iloc[0]), float(d["order"].iloc[0]), str(d["note"].iloc[0])
         _values_panel(ax_v, d, measure, name, d["unit"].iloc[0], ext)
         _error_panel(ax_e, d, measure, ext, order, note)
         ax_e.set_title(f"p = {order:.2f}" if math.isfinite(order) else note, fontsize="small")
-    write_png(fig, out, title)
+    write_figure(fig, out, title=title)

@@ -1,7 +1,10 @@
 """Paper figures from sweep datasets and run snapshots (seaborn/matplotlib).
 
 Axes follow the paper: voltage [kV] on the vertical axis against λ1 or θ [deg];
-legends name the swept parameter. Every figure is written as PNG and PDF.
+legends name the swept parameter. Every figure is written as PNG and PDF
+(`lce_core.figures.writer`): `out` is the path of either, or of both without a
+suffix. `paper_figure` and `snapshot_figure` are the bodies of the workflow's
+`figure` and `snapshot` rules.
 """
 
 from __future__ import annotations
@@ -9,15 +12,15 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import matplotlib
-import matplotlib.patches
+import numpy as np
+import seaborn as sns
+import xarray as xr
+from matplotlib.collections import PolyCollection
+from matplotlib.colors import ListedColormap, Normalize
+from matplotlib.lines import Line2D
+from matplotlib.patches import Rectangle
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import seaborn as sns  # noqa: E402
-import xarray as xr  # noqa: E402
-from matplotlib.collections import PolyCollection  # noqa: E402
+from lce_core.figures.writer import new_figure, write_figure
 
 LABELS = {
     "lambda1": r"$\lambda_1$",
@@ -36,12 +39,7 @@ AXIS_LABELS = {
 }
 
 
-def _save(fig, out):
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out.with_suffix(".png"), dpi=150)
-    fig.savefig(out.with_suffix(".pdf"))
-    plt.close(fig)
+FORMATS = ("png", "pdf")  # every figure of this module, beside each other
 
 
 # thresholds marked on the response curves: table column → (marker, legend label)
@@ -76,7 +74,7 @@ def voltage_response(datasets: dict, out, responses=("theta", "lambda1"), title=
     """One row per sweep; one panel per response with voltage [kV] vertical; the
     extracted thresholds are marked on each curve (see `_mark_thresholds`)."""
     sns.set_theme(style="whitegrid", context="paper")
-    fig, axes = plt.subplots(
+    fig, axes = new_figure(
         len(datasets), len(responses), figsize=(4.2 * len(responses), 3.4 * len(datasets)), squeeze=False, sharey="row"
     )
     for row, (name, ds) in enumerate(datasets.items()):
@@ -102,13 +100,10 @@ def voltage_response(datasets: dict, out, responses=("theta", "lambda1"), title=
             ax.set_ylabel(r"$\phi$ [kV]")
             ax.set_title(f"({chr(97 + row * len(responses) + col)}) {name}", fontsize=9)
         axes[row, -1].legend(title=AXIS_LABELS.get(axis, axis), fontsize=7, title_fontsize=8)
-    keys = [plt.Line2D([], [], ls="", marker=m, color="0.5", mec="k", mew=0.5, label=lab) for m, lab in MARKS.values()]
-    keys.append(plt.Line2D([], [], ls="", marker="v", color="0.5", mec="k", mew=0.5, label="rotation reversal"))
+    keys = [Line2D([], [], ls="", marker=m, color="0.5", mec="k", mew=0.5, label=lab) for m, lab in MARKS.values()]
+    keys.append(Line2D([], [], ls="", marker="v", color="0.5", mec="k", mew=0.5, label="rotation reversal"))
     axes[0, 0].legend(handles=keys, fontsize=6, loc="lower right")
-    if title:
-        fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    _save(fig, out)
+    return write_figure(fig, out, formats=FORMATS, title=title, title_size=10)
 
 
 def mode_map(ds: xr.Dataset, out, title=""):
@@ -120,10 +115,8 @@ def mode_map(ds: xr.Dataset, out, title=""):
     sns.set_theme(style="white", context="paper")
     ratios = ds["aspect_ratio"].values if "aspect_ratio" in ds.dims else [None]
     rates, heights = ds["rate"].values, ds["electrode_height"].values
-    fig, axes = plt.subplots(
-        1, len(ratios), figsize=(3.6 * len(ratios) + 1.6, 3.2), squeeze=False, layout="constrained"
-    )
-    cmap = matplotlib.colors.ListedColormap(["0.85", "tab:blue", "tab:orange", "tab:green", "tab:red"])
+    fig, axes = new_figure(1, len(ratios), figsize=(3.6 * len(ratios) + 1.6, 3.2), squeeze=False, layout="constrained")
+    cmap = ListedColormap(["0.85", "tab:blue", "tab:orange", "tab:green", "tab:red"])
     for ax, ratio in zip(axes[0], ratios):
         sub = ds.sel(aspect_ratio=ratio) if ratio is not None else ds
 
@@ -147,9 +140,7 @@ def mode_map(ds: xr.Dataset, out, title=""):
         for i in range(len(heights)):
             for j in range(len(rates)):
                 if not crossed[i, j]:
-                    ax.add_patch(
-                        matplotlib.patches.Rectangle((j, i), 1, 1, fill=False, hatch="//", edgecolor="0.4", lw=0)
-                    )
+                    ax.add_patch(Rectangle((j, i), 1, 1, fill=False, hatch="//", edgecolor="0.4", lw=0))
                 if np.isfinite(kv_shown[i, j]):
                     ax.text(
                         j + 0.5,
@@ -166,16 +157,14 @@ def mode_map(ds: xr.Dataset, out, title=""):
         ax.set_title(rf"$L_x/L_y$ = {ratio:g}" if ratio is not None else "", fontsize=9)
     cb = fig.colorbar(mesh, ax=axes[0].tolist(), ticks=range(5))
     cb.set_label("critical mode (0: none)")
-    if title:
-        fig.suptitle(title, fontsize=9)
-    _save(fig, out)
+    return write_figure(fig, out, formats=FORMATS, title=title, title_size=9)
 
 
 def eigenvalue_paths(datasets: dict, out, title=""):
     """Lowest eigenvalues of the quasi-static reduced Hessian against voltage, a panel per run."""
     sns.set_theme(style="whitegrid", context="paper")
     panels = [(name, ds, i) for name, ds in datasets.items() for i in range(ds.sizes["run"])]
-    fig, axes = plt.subplots(1, len(panels), figsize=(3.6 * len(panels), 3.2), squeeze=False, sharey=True)
+    fig, axes = new_figure(1, len(panels), figsize=(3.6 * len(panels), 3.2), squeeze=False, sharey=True)
     for ax, (name, ds, i) in zip(axes[0], panels):
         kv = ds["raw_phi"].values[i] / 1e3
         ev = ds["raw_stability_eigenvalues"].values[i]
@@ -193,10 +182,7 @@ def eigenvalue_paths(datasets: dict, out, title=""):
         ax.set_title(f"{name}\n{ds['run'].values[i].replace('__', ', ')}", fontsize=8)
     axes[0, 0].set_ylabel(r"eigenvalue [$\mu_0/L_y^2$]")
     axes[0, -1].legend(title="eigenvalue", fontsize=7, title_fontsize=8)
-    if title:
-        fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    _save(fig, out)
+    return write_figure(fig, out, formats=FORMATS, title=title, title_size=10)
 
 
 def stress_stretch(ds: xr.Dataset, out, title=""):
@@ -204,7 +190,7 @@ def stress_stretch(ds: xr.Dataset, out, title=""):
     sns.set_theme(style="whitegrid", context="paper")
     axes_names = json.loads(ds.attrs["axes"])
     th0 = ds["theta0"].values if "theta0" in axes_names else [None]
-    fig, axes = plt.subplots(1, len(th0), figsize=(3.6 * len(th0), 3.2), squeeze=False, sharey=True)
+    fig, axes = new_figure(1, len(th0), figsize=(3.6 * len(th0), 3.2), squeeze=False, sharey=True)
     for j, t0 in enumerate(th0):
         ax = axes[0, j]
         sub = ds.sel(theta0=t0) if t0 is not None else ds
@@ -223,23 +209,21 @@ def stress_stretch(ds: xr.Dataset, out, title=""):
         if rates[0] is not None:
             ax.legend(fontsize=7)
     axes[0, 0].set_ylabel("engineering stress [MPa]")
-    if title:
-        fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    _save(fig, out)
+    return write_figure(fig, out, formats=FORMATS, title=title, title_size=10)
 
 
 def snapshots(path, out, loads=None, n_panels=6, glyphs=400, title=""):
     """Deformed body coloured by θ with director glyphs at chosen loads (Figs 6, 9, 12, 14)."""
-    ds = xr.open_dataset(path, engine="h5netcdf").load()
+    with xr.open_dataset(path, engine="h5netcdf") as f:
+        ds = f.load()
     sel = (
         np.unique(np.linspace(0, ds.sizes["snapshot"] - 1, n_panels).round().astype(int))
         if loads is None
         else [int(np.argmin(np.abs(ds["load"].values - v))) for v in loads]
     )
     cells = ds["cells"].values
-    fig, axes = plt.subplots(len(sel), 1, figsize=(7.0, 1.5 * len(sel) + 0.8), squeeze=False, layout="constrained")
-    norm = plt.Normalize(0.0, 180.0)
+    fig, axes = new_figure(len(sel), 1, figsize=(7.0, 1.5 * len(sel) + 0.8), squeeze=False, layout="constrained")
+    norm = Normalize(0.0, 180.0)
     for ax, k in zip(axes[:, 0], sel):
         x, y, t = ds["x"].values[k] * 1e3, ds["y"].values[k] * 1e3, ds["theta"].values[k]
         polys = np.stack([x[cells], y[cells]], axis=-1)
@@ -268,6 +252,49 @@ def snapshots(path, out, loads=None, n_panels=6, glyphs=400, title=""):
         ax.set_xlabel("x [mm]", fontsize=7)
         ax.tick_params(labelsize=6)
     fig.colorbar(pc, ax=axes[:, 0].tolist(), label=r"$\theta$ [deg]", shrink=0.6)
-    if title:
-        fig.suptitle(title, fontsize=10)
-    _save(fig, out)
+    return write_figure(fig, out, formats=FORMATS, title=title, title_size=10)
+
+
+def paper_figure(spec: dict, datasets, out, log=None) -> list[Path]:
+    """Rule body of `figure`: the figure of kind spec["kind"] (a config `figures`
+    entry) from the sweep datasets at the paths `datasets`, to `out` (PNG and PDF);
+    a line naming them to `log`. Returns the paths written."""
+    kind = spec["kind"]
+    data = {}
+    for p in datasets:
+        with xr.open_dataset(p, engine="h5netcdf") as ds:
+            data[Path(p).stem] = ds.load()
+    first = next(iter(data.values()), None)
+    title = spec.get("title", "")
+    if kind == "voltage_response":
+        paths = voltage_response(data, out, responses=spec.get("responses", ["theta", "lambda1"]), title=title)
+    elif kind == "mode_map":
+        paths = mode_map(first, out, title=title)
+    elif kind == "eigenvalue_paths":
+        paths = eigenvalue_paths(data, out, title=title)
+    elif kind == "stress_stretch":
+        paths = stress_stretch(first, out, title=title)
+    else:
+        raise ValueError(
+            f"figure kind {kind!r} is not one of voltage_response, mode_map, eigenvalue_paths, stress_stretch"
+        )
+    if log:
+        Path(log).write_text(f"{kind} from {', '.join(data)} → {', '.join(map(str, paths))}\n")
+    return paths
+
+
+def snapshot_figure(spec: dict, snapshots_file, out, log=None) -> list[Path]:
+    """Rule body of `snapshot`: the panels of a config `snapshots` entry (loads in kV,
+    title) from a run's snapshot file, to `out` (PNG and PDF); a line to `log`."""
+    snap = Path(snapshots_file)
+    if snap.stat().st_size == 0:
+        # the simulate job leaves an empty file where the run wrote no snapshots
+        raise SystemExit(
+            f"{snap} is empty: the run wrote no snapshots; snapshot panels need a serial run "
+            "(ranks: 1) with output.fields: true"
+        )
+    loads = spec.get("loads")
+    paths = snapshots(snap, out, loads=[v * 1e3 for v in loads] if loads else None, title=spec.get("title", ""))
+    if log:
+        Path(log).write_text(f"snapshots of {snap} → {', '.join(map(str, paths))}\n")
+    return paths

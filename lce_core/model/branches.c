@@ -3,8 +3,8 @@
  *
  * Plane problems keep every tensor of the update block structured,
  * [[a, b, 0], [c, d, 0], [0, 0, e]], so tensors are their five entries
- * (a, b, c, d, e) and products cost nine multiplications. lce_core/viscous.py
- * states the scheme; the branch energy is lce_core.energy.psi_semisoft with
+ * (a, b, c, d, e) and products cost nine multiplications. lce_core/fem/branches.py
+ * states the scheme; the branch energy is lce_core.model.energy.psi_semisoft with
  * μ = 1 (eq 59), written here in closed form (its value, gradient and Hessian
  * are held to the UFL expression by tests/test_viscous.py).
  *
@@ -16,7 +16,7 @@
 #include <math.h>
 #include <string.h>
 
-enum { K_THETA0, K_MUA, K_R, K_A0, K_AP, K_M, NK };
+#include "branches.h"
 
 #define LANES 4
 typedef double vd __attribute__((vector_size(8 * LANES)));

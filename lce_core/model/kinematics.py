@@ -50,8 +50,8 @@ def modified_deformation_gradient(F, Jt, plane_strain):
     mechanical pull-in comes at about half the field of a plane-strain point.
     With the in-plane rule F̃ has the in-plane shape F/√J of F; a mode of
     det F inside a cell that keeps the shape (locally conformal, F = α(X) R(X))
-    is invisible to F̃ but turns the material against its director and is
-    seen by the Maxwell branches, which stay on F.
+    is invisible to F̃ except for its rotation R, which turns the material
+    against its director; the Maxwell branches see F̃ as well (`lce_core.fem.forms`).
 
     Plane stress: F33 is a field of its own and (J̃/J)^(1/3) F, the 3D rule.
     """

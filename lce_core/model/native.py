@@ -2,27 +2,30 @@
 
 The compiler is the one FFCx uses as well ($CC, else `cc`); the shared
 library is cached under $XDG_CACHE_HOME/lce_core (else ~/.cache/lce_core),
-keyed by the source, the flags and the processor (its model and feature
-flags: the code is built for the host, -march=native, about 15 % faster on
-the branch update than portable code, and a cache in a home directory may be
-shared by unlike cluster nodes), and written atomically so concurrent ranks
-never load half a file. No -ffast-math: a NaN from an invalid state must
-reach the convergence checks.
+keyed by the source and the local headers it includes, the flags and the
+processor (its model and feature flags: the code is built for the host,
+-march=native, about 15 % faster on the branch update than portable code,
+and a cache in a home directory may be shared by unlike cluster nodes), and
+written atomically so concurrent ranks never load half a file. No
+-ffast-math: a NaN from an invalid state must reach the convergence checks.
+
+Only the build lives here; the bindings (cffi declarations and Python calls)
+live with each kernel, e.g. `lce_core.model.branch_kernel`.
 """
 
 from __future__ import annotations
 
-import ctypes
 import hashlib
 import os
 import platform
+import re
 import shlex
 import subprocess
 import tempfile
 from pathlib import Path
 
 FLAGS = ["-O3", "-march=native", "-fno-math-errno", "-shared", "-fPIC"]
-_loaded: dict[str, ctypes.CDLL] = {}
+_LOCAL_INCLUDE = re.compile(r'^\s*#\s*include\s*"([^"]+)"', re.MULTILINE)
 
 
 def cache_root() -> Path:
@@ -46,12 +49,19 @@ def processor() -> str:
     return "\n".join(keep) or platform.processor() or platform.machine()
 
 
-def load(source: Path) -> ctypes.CDLL:
-    """The shared library of one C file next to this module (built on first use)."""
+def local_headers(source: Path) -> list[Path]:
+    """The files a C source includes with #include "..." (beside it; one level, as branches.c needs)."""
+    return [source.with_name(name) for name in _LOCAL_INCLUDE.findall(source.read_text())]
+
+
+def build(source: Path) -> Path:
+    """The shared library of one C file (compiled on first use, then taken from the cache).
+
+    The cache key covers the included local headers as well: a declaration
+    changed there must rebuild the library.
+    """
     source = Path(source)
-    if source.name in _loaded:
-        return _loaded[source.name]
-    text = source.read_text()
+    text = "\n".join(p.read_text() for p in [source, *local_headers(source)])
     cc = os.environ.get("CC") or "cc"
     key = hashlib.sha256(" ".join([text, cc, *FLAGS, platform.machine(), processor()]).encode()).hexdigest()[:16]
     cache = cache_dir()
@@ -67,10 +77,4 @@ def load(source: Path) -> ctypes.CDLL:
                 detail = getattr(exc, "stderr", "") or str(exc)
                 raise RuntimeError(f"compiling {source.name} with {cc!r} failed: {detail.strip()}") from exc
             os.replace(out, so)
-    lib = _loaded[source.name] = ctypes.CDLL(str(so))
-    return lib
-
-
-def pointer(a):
-    """ctypes double* of a C-contiguous float64 array."""
-    return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+    return so

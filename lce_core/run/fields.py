@@ -14,9 +14,9 @@ import basix.ufl
 import numpy as np
 from dolfinx import fem, io
 
-from lce_core.params.case import OUTPUT_FIELDS
+from lce_core.params import Output
 
-FIELD_FORMATS = OUTPUT_FIELDS["field_format"][3]
+FIELD_FORMATS = Output.spec("field_format").choices
 
 
 class FieldWriter:

@@ -1,9 +1,10 @@
-"""Self-describing outputs: history.nc (xarray/NetCDF), provenance, fields."""
+"""The history of a run: history.nc (xarray/NetCDF), self-describing, with its provenance."""
 
 from __future__ import annotations
 
 import datetime
 import json
+import os
 import subprocess
 from pathlib import Path
 
@@ -47,31 +48,6 @@ HISTORY_VARIABLES = {
 }
 
 
-class Logger:
-    """Prints on rank 0 and appends to DIR/run.log."""
-
-    def __init__(self, comm, path: Path | None, append=False):
-        self.comm = comm
-        self.file = open(path, "a" if append else "w") if (path and comm.rank == 0) else None
-
-    def __call__(self, msg: str):
-        if self.comm.rank == 0:
-            print(msg, flush=True)
-            if self.file:
-                self.file.write(msg + "\n")
-                self.file.flush()
-
-    def file_only(self, msg: str):
-        """Append to run.log without printing (a traceback behind a one-line status)."""
-        if self.comm.rank == 0 and self.file:
-            self.file.write(msg + ("" if msg.endswith("\n") else "\n"))
-            self.file.flush()
-
-    def close(self):
-        if self.file:
-            self.file.close()
-
-
 def code_version() -> str:
     root = Path(__file__).resolve().parent.parent
     try:
@@ -102,6 +78,8 @@ def provenance_attrs(case: Case, status: str, extra: dict | None = None) -> dict
         if unit:
             attrs[name + "_units"] = unit
     attrs.update(extra or {})
+    if os.environ.get("SLURM_JOB_ID"):  # the Slurm job that wrote the history (tests/test_slurm.py)
+        attrs["slurm_job_id"] = os.environ["SLURM_JOB_ID"]
     return attrs
 
 

@@ -1,10 +1,11 @@
 """Run one case: the load-step loop, progress, history, checkpoints and fields.
 
-Step sizes come from `lce_core.stepping.StepController`. A run that cannot
-continue ends cleanly: the history so far is written with status
+Step sizes come from `lce_core.solve.stepping.StepController`. A run that
+cannot continue ends cleanly: the history so far is written with status
 `diverged at φ = ...` (or `collapsed`, `failed`) and the exit code says so.
 A run asked to stop at an instability (`numerics.stop_at`) ends with status
-`unstable at φ = ...` naming it, exit code 0.
+`unstable at φ = ...` naming it, exit code 0. These ends are `Outcome`
+values; an exception is an error of the run, recorded as `failed`.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 import sys
 import time
 import traceback
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -19,18 +21,30 @@ from mpi4py import MPI
 
 from lce_core.run import checkpoint
 from lce_core.run.fields import FieldWriter
-from lce_core.run.history import Logger, history_dataset, write_history
+from lce_core.run.history import history_dataset, write_history
+from lce_core.run.log import RunLog, setup_console
 from lce_core.solve.solver import LCESolver
 from lce_core.solve.stepping import StepController, StepFloor
-from lce_core.stability.analysis import StabilityMonitor, fill_mode_functions, mode_functions
+from lce_core.stability import StabilityMonitor, fill_mode_functions, mode_functions
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_COLLAPSED = 0, 1, 2, 3, 4
 
 
-def _load_label(solver, value):
-    if solver.setup.electric:
-        return f"φ = {value * solver.scales.potential:.1f} V"
-    return f"λ = {value:.4f}"
+@dataclass(frozen=True)
+class Outcome:
+    """How a run ends: the status its history records and the exit code of `lce run`.
+
+    `resumable`: the checkpoint stays for `--resume`; a failure keeps it (e.g. out
+    of memory: the run can continue once the cause is fixed), every other end
+    removes it, as there is nothing left to resume.
+    """
+
+    status: str
+    code: int = EXIT_OK
+    resumable: bool = False
+
+
+COMPLETED = Outcome("completed")
 
 
 def run_case(
@@ -39,222 +53,316 @@ def run_case(
     """Run `case`, writing DIR/history.nc, DIR/run.log and the fields; returns (exit code, status).
 
     With `resume`, a run that finds DIR/checkpoint continues from it (see
-    `lce_core.checkpoint`); without one it starts from the beginning.
+    `lce_core.run.checkpoint`); without one it starts from the beginning.
     """
-    out = Path(out_dir)
-    if comm.rank == 0:
-        out.mkdir(parents=True, exist_ok=True)
-    comm.barrier()
-    log = Logger(comm, out / "run.log", append=resume)
-    wall0 = time.perf_counter()
-    log(f"case {case.case} ({case.preset}) from {case.source or '<dict>'} on {comm.size} rank(s)")
-    try:
-        solver = LCESolver(case, comm=comm, log=log)
-    except Exception as exc:  # noqa: BLE001 - a run that cannot start is recorded too
-        status = f"failed: {type(exc).__name__}: {exc}"
-        log(f"run ended before the first step: {status}")
+    outcome = Run(case, out_dir, comm, write_fields, flush_every, resume).execute()
+    return outcome.code, outcome.status
+
+
+class Run:
+    """One run of a case, in phases: `set_up`, `resume` (or the record of the
+    initial state), `step` until an `Outcome`, each step's `record` and `save`,
+    and `finish`."""
+
+    def __init__(self, case, out_dir, comm=MPI.COMM_WORLD, write_fields=None, flush_every=20, resume=False):
+        self.case = case
+        self.out = Path(out_dir)
+        self.comm = comm
+        self.write_fields = case.output["fields"] if write_fields is None else write_fields
+        self.flush_every = flush_every
+        self.resuming = resume
+        self.steps = 0  # accepted load steps
+        self.records = []
+        self.saved = None  # this rank's checkpoint payload when resuming
+        self.fields = None
+        self.mode = None  # the critical eigenvector's functions written with the fields
+        self.stability = None
+
+    def execute(self) -> Outcome:
+        """All phases; the outcome of the run."""
+        refused = self.set_up()
+        if refused is not None:
+            return refused
+        outcome = COMPLETED
+        try:
+            self.start_monitor()
+            if self.saved:
+                self.resume()
+            else:
+                self.records.append(_history_row(self.solver, 0, 0, 0.0, self.wall0, self.stability))
+            outcome = self.loop()
+        except Exception as exc:  # noqa: BLE001 - any failure is recorded, history kept
+            outcome = self.failed(exc)
+        finally:
+            self.finish(outcome)
+        return outcome
+
+    # set-up
+
+    def set_up(self) -> Outcome | None:
+        """Log, solver, checkpoint, field writers and step controller; the outcome of a
+        run that cannot start (its history or checkpoint written as it requires), else None."""
+        case, comm, out = self.case, self.comm, self.out
         if comm.rank == 0:
-            write_history(out / "history.nc", history_dataset([], case, status))
-        log.close()
-        return EXIT_FAILED, status
-    log(
-        f"setup {solver.setup_time:.1f} s (forms compiled/loaded in {solver.compile_time:.1f} s), "
-        f"{solver.dofs} dofs, {solver.viscous.nb} Maxwell branches"
-    )
-    try:
-        saved = checkpoint.read(out, comm, case) if resume else None
-    except checkpoint.CheckpointError as exc:  # leave the checkpoint and the history as they are
-        log(f"cannot resume: {exc}")
-        log.close()
-        return EXIT_BAD_INPUT, f"cannot resume: {exc}"
-    num = case.numerics
-    fields = None
-    if case.output["fields"] if write_fields is None else write_fields:
+            out.mkdir(parents=True, exist_ok=True)
+        comm.barrier()
+        setup_console(comm)
+        self.log = RunLog(comm, out / "run.log", append=self.resuming)
+        self.wall0 = time.perf_counter()
+        self.log(f"case {case.case} ({case.preset}) from {case.source or '<dict>'} on {comm.size} rank(s)")
+        try:
+            self.solver = solver = LCESolver(case, comm=comm, log=self.log)
+        except Exception as exc:  # noqa: BLE001 - a run that cannot start is recorded too
+            status = f"failed: {type(exc).__name__}: {exc}"
+            self.log(f"run ended before the first step: {status}")
+            if comm.rank == 0:
+                write_history(out / "history.nc", history_dataset([], case, status))
+            self.log.close()
+            return Outcome(status, EXIT_FAILED)
+        self.log(
+            f"setup {solver.setup_time:.1f} s (forms compiled/loaded in {solver.compile_time:.1f} s), "
+            f"{solver.dofs} dofs, {solver.viscous.nb} Maxwell branches"
+        )
+        try:
+            self.saved = checkpoint.read(out, comm, case) if self.resuming else None
+        except checkpoint.CheckpointError as exc:  # leave the checkpoint and the history as they are
+            self.log(f"cannot resume: {exc}")
+            self.log.close()
+            return Outcome(f"cannot resume: {exc}", EXIT_BAD_INPUT)
+        num = case.numerics
+        if self.write_fields:
+            self.open_fields()
+        self.dt_nom = dt_nom = case.duration / case.loading["steps"]
+        # without error control the nominal steps are the longest (the published scripts' steps)
+        growth = num["step_growth_limit"] if num["step_tolerance"] > 0 else 1.0
+        self.control = StepController(
+            case.duration, dt_nom, num["max_cuts"], num["grow_after"], num["step_tolerance"], dt_nom * growth
+        )
+        self.variables, self.profiles = solver.setup.history_variables(), solver.setup.history_profiles()
+        self.last_checkpoint = time.perf_counter()
+        return None
+
+    def open_fields(self):
+        saved = self.saved
         # the critical eigenvector is written with the fields once it is known (zero before)
-        mode = {} if num["stability"] == "off" else mode_functions(solver)
+        self.mode = {} if self.case.numerics["stability"] == "off" else mode_functions(self.solver)
         # a resumed run writes its fields as a series of their own, after the first one's
         name = f"fields-from-step{saved['loop']['step']}" if saved else "fields"
-        fields = FieldWriter(solver, out, case.output["field_format"], extra=mode, name=name)
+        output = self.case.output
+        self.fields = FieldWriter(self.solver, self.out, output["field_format"], extra=self.mode, name=name)
         if not saved:
-            fields.write(0.0)
-        elif saved["snapshots"] is not None and fields.snapshots is not None:
-            fields.snapshots = saved["snapshots"]  # figure panels keep the steps before the kill
-    T = case.duration
-    dt_nom = T / case.loading["steps"]
-    # without error control the nominal steps are the longest (the published scripts' steps)
-    growth = num["step_growth_limit"] if num["step_tolerance"] > 0 else 1.0
-    control = StepController(T, dt_nom, num["max_cuts"], num["grow_after"], num["step_tolerance"], dt_nom * growth)
-    records = []
-    stability = None
-    status, code = "completed", EXIT_OK
-    step = 0
+            self.fields.write(0.0)
+        elif saved["snapshots"] is not None and self.fields.snapshots is not None:
+            self.fields.snapshots = saved["snapshots"]  # figure panels keep the steps before the kill
 
-    variables, profiles = solver.setup.history_variables(), solver.setup.history_profiles()
+    def start_monitor(self):
+        num = self.case.numerics
+        if num["stability"] == "off":
+            return
+        self.stability = StabilityMonitor(self.solver, num, self.dt_nom, self.log)
+        self.variables.update(self.stability.history_variables())
+        self.profiles.update(self.stability.history_profiles())
 
-    def flush(st):
-        meta = _meta(solver, wall0)
+    def resume(self):
+        """Continue from the checkpoint read in `set_up`."""
+        solver, saved = self.solver, self.saved
+        solver.restore_state(saved["solver"])
+        solver.setup.restore_checkpoint(saved["setup"])
+        self.steps = saved["loop"]["step"]
+        self.control.restore_checkpoint(saved["controller"])
+        self.wall0 = time.perf_counter() - saved["loop"]["elapsed"]
+        self.records = saved["records"]
+        if self.stability:
+            self.stability.restore_checkpoint(saved["stability"])
+            if self.fields and self.stability.critical is not None:
+                fill_mode_functions(solver, self.stability.critical.vector, self.mode)
+        self.log(f"resumed from the checkpoint of step {self.steps} (t = {solver.t:.6g} s)")
+
+    # the load steps
+
+    def loop(self) -> Outcome:
+        while not self.control.finished(self.solver.t):
+            outcome = self.step()
+            if outcome is not None:
+                self.log(f"run ended: {outcome.status}")
+                return outcome
+        return COMPLETED
+
+    def step(self) -> Outcome | None:
+        """One load step: converge it, assess its stability, record it, check whether
+        the run ends there; the outcome that ends it, or None."""
+        solver, control, stability = self.solver, self.control, self.stability
+        dt = control.proposal(solver.t)
         if stability:
-            meta.update(stability.attributes())
-        if comm.rank == 0:
-            ds = history_dataset(records, case, st, extra_meta=meta, variables=variables, profiles=profiles)
-            write_history(out / "history.nc", ds)
+            stability.before_step()
+        taken = self.converge(dt)
+        if taken is None:
+            return diverged(solver, stability, self.dt_nom)
+        its, cuts, dt = taken
+        self.steps += 1
+        control.accepted(solver.t, dt, its, cuts, solver.prediction_error)
+        if stability:
+            had_critical = stability.critical is not None
+            stability.after_step()
+            if self.fields and stability.critical is not None and not had_critical:
+                fill_mode_functions(solver, stability.critical.vector, self.mode)
+        self.record(its, cuts, dt)
+        outcome = self.check()
+        if outcome is None:
+            self.save()
+        return outcome
 
-    def save_checkpoint():
+    def converge(self, dt: float) -> tuple[int, int, float] | None:
+        """Take a step of `dt`, halved while Newton fails and shortened while the error
+        estimate exceeds the tolerance; (Newton iterations, halvings, dt) of the
+        accepted step, or None once the step controller has no shorter step to offer."""
+        solver, control = self.solver, self.control
+        cuts = 0
+        before = solver.save_state() if control.error_control else None
+        while True:
+            its = solver.try_step(dt)
+            if its is None:
+                cuts += 1
+                try:
+                    dt_next = control.failed(solver.t, dt)
+                except StepFloor:
+                    return None
+                self.log(f"  step {self.steps + 1}: {solver.last_failure}; halving dt to {dt_next:.3e} s")
+                dt = dt_next
+                continue
+            shorter = control.too_inaccurate(solver.t - dt, dt, solver.prediction_error)
+            if shorter is None:
+                return its, cuts, dt
+            self.log(
+                f"  step {self.steps + 1}: error estimate {solver.prediction_error:.2e} > "
+                f"numerics.step_tolerance; redoing it with dt = {shorter:.3e} s"
+            )
+            solver.restore_state(before)
+            dt = shorter
+
+    def record(self, its: int, cuts: int, dt: float):
+        """The step's history row and its progress line."""
+        solver = self.solver
+        self.records.append(_history_row(solver, its, cuts, dt, self.wall0, self.stability))
+        elapsed = time.perf_counter() - self.wall0
+        frac = solver.t / self.case.duration
+        eta = (elapsed - solver.setup_time) * (1.0 - frac) / max(frac, 1e-12)
+        pr = self.records[-1]
+        self.log(
+            f"step {self.steps:4d}  t = {solver.t:9.4g} s  {_load_label(solver, solver.load.value):>16s}  "
+            f"Newton {its:2d}  λ1 = {pr['lambda1']:.4f}  θ = {pr['theta']:7.2f}°  ETA {eta:6.1f} s"
+        )
+
+    def check(self) -> Outcome | None:
+        """The end the step has reached, if any."""
+        # a located instability came first in load: it names the end even if a cell
+        # also localised or collapsed in this step; a collapse is a localisation
+        # carried further, so with both rules on the localisation names the step
+        solver, num = self.solver, self.case.numerics
+        if self.stability:
+            outcome = _stop_at(solver, self.stability)
+            if outcome is not None:
+                return outcome
+        outcome = _localised(solver, num["localisation_ratio"], self.records[-1]["min_localisation_ratio"])
+        if outcome is not None:
+            return outcome
+        return _collapsed(solver, num["collapse_jacobian"])
+
+    def save(self):
+        """The fields, the history and the checkpoint where they are due."""
+        output = self.case.output
+        if self.fields and (self.steps % output["field_every"] == 0):
+            self.fields.write(self.solver.t)
+        if self.steps % self.flush_every == 0:
+            self.flush("running")
+        due = (output["checkpoint_every"] and self.steps % output["checkpoint_every"] == 0) or (
+            output["checkpoint_seconds"] and time.perf_counter() - self.last_checkpoint > output["checkpoint_seconds"]
+        )
+        if self.comm.bcast(bool(due), root=0):  # rank 0's clock decides for all
+            self.save_checkpoint()
+            self.last_checkpoint = time.perf_counter()
+
+    def flush(self, status: str):
+        meta = _meta(self.solver, self.wall0)
+        if self.stability:
+            meta.update(self.stability.attributes())
+        if self.comm.rank == 0:
+            ds = history_dataset(
+                self.records, self.case, status, extra_meta=meta, variables=self.variables, profiles=self.profiles
+            )
+            write_history(self.out / "history.nc", ds)
+
+    def save_checkpoint(self):
+        solver = self.solver
         payload = {
             "solver": solver.save_state(),
             "setup": solver.setup.checkpoint_state(),
-            "loop": {"step": step, "elapsed": time.perf_counter() - wall0},
-            "controller": control.checkpoint_state(),
-            "records": records,
-            "stability": stability.checkpoint_state() if stability else None,
-            "snapshots": fields.snapshots if fields else None,
+            "loop": {"step": self.steps, "elapsed": time.perf_counter() - self.wall0},
+            "controller": self.control.checkpoint_state(),
+            "records": self.records,
+            "stability": self.stability.checkpoint_state() if self.stability else None,
+            "snapshots": self.fields.snapshots if self.fields else None,
         }
-        checkpoint.write(out, comm, payload, step, solver.t, case)
+        checkpoint.write(self.out, self.comm, payload, self.steps, solver.t, self.case)
 
-    out_ = case.output
-    last_checkpoint = time.perf_counter()
-    ended = True
-    try:
-        if num["stability"] != "off":
-            stability = StabilityMonitor(solver, num, dt_nom, log)
-            variables.update(stability.history_variables())
-            profiles.update(stability.history_profiles())
-        if saved:
-            solver.restore_state(saved["solver"])
-            solver.setup.restore_checkpoint(saved["setup"])
-            step = saved["loop"]["step"]
-            control.restore_checkpoint(saved["controller"])
-            wall0 = time.perf_counter() - saved["loop"]["elapsed"]
-            records = saved["records"]
-            if stability:
-                stability.restore_checkpoint(saved["stability"])
-                if fields and stability.critical is not None:
-                    fill_mode_functions(solver, stability.critical.vector, mode)
-            log(f"resumed from the checkpoint of step {step} (t = {solver.t:.6g} s)")
-        else:
-            records.append(_record(solver, 0, 0, 0.0, wall0, stability))
-        while not control.finished(solver.t):
-            dt_try = control.proposal(solver.t)
-            cuts = 0
-            if stability:
-                stability.before_step()
-            before = solver.save_state() if control.error_control else None
-            while True:
-                its = solver.try_step(dt_try)
-                if its is None:
-                    cuts += 1
-                    try:
-                        dt_next = control.failed(solver.t, dt_try)
-                    except StepFloor:
-                        raise _Diverged(solver, stability, dt_nom) from None
-                    log(f"  step {step + 1}: {solver.last_failure}; halving dt to {dt_next:.3e} s")
-                    dt_try = dt_next
-                    continue
-                shorter = control.too_inaccurate(solver.t - dt_try, dt_try, solver.prediction_error)
-                if shorter is None:
-                    break
-                log(
-                    f"  step {step + 1}: error estimate {solver.prediction_error:.2e} > "
-                    f"numerics.step_tolerance; redoing it with dt = {shorter:.3e} s"
-                )
-                solver.restore_state(before)
-                dt_try = shorter
-            step += 1
-            control.accepted(solver.t, dt_try, its, cuts, solver.prediction_error)
-            if stability:
-                had_critical = stability.critical is not None
-                stability.after_step()
-                if fields and stability.critical is not None and not had_critical:
-                    fill_mode_functions(solver, stability.critical.vector, mode)
-            records.append(_record(solver, its, cuts, dt_try, wall0, stability))
-            elapsed = time.perf_counter() - wall0
-            frac = solver.t / T
-            eta = (elapsed - solver.setup_time) * (1.0 - frac) / max(frac, 1e-12)
-            pr = records[-1]
-            log(
-                f"step {step:4d}  t = {solver.t:9.4g} s  {_load_label(solver, solver.load.value):>16s}  "
-                f"Newton {its:2d}  λ1 = {pr['lambda1']:.4f}  θ = {pr['theta']:7.2f}°  ETA {eta:6.1f} s"
-            )
-            # a located instability came first in load: it names the end even if a cell
-            # also localised or collapsed in this step; a collapse is a localisation
-            # carried further, so with both rules on the localisation names the step
-            if stability:
-                _check_stop(solver, stability)
-            _check_localisation(solver, num["localisation_ratio"], records[-1]["min_localisation_ratio"])
-            _check_collapse(solver, num["collapse_jacobian"])
-            if fields and (step % case.output["field_every"] == 0):
-                fields.write(solver.t)
-            if step % flush_every == 0:
-                flush("running")
-            due = (out_["checkpoint_every"] and step % out_["checkpoint_every"] == 0) or (
-                out_["checkpoint_seconds"] and time.perf_counter() - last_checkpoint > out_["checkpoint_seconds"]
-            )
-            if comm.bcast(bool(due), root=0):  # rank 0's clock decides for all
-                save_checkpoint()
-                last_checkpoint = time.perf_counter()
-    except _Diverged as exc:
-        status, code = str(exc), EXIT_DIVERGED
-        log(f"run ended: {status}")
-    except _Collapsed as exc:
-        status, code = str(exc), EXIT_COLLAPSED
-        log(f"run ended: {status}")
-    except _Unstable as exc:
-        status = str(exc)
-        log(f"run ended: {status}")
-    except Exception as exc:  # noqa: BLE001 - any failure is recorded, history kept
-        status, code = f"failed: {type(exc).__name__}: {exc}", EXIT_FAILED
-        ended = False  # e.g. out of memory: the checkpoint lets it resume once fixed
-        log(f"run ended: {status}")
-        log.file_only(traceback.format_exc())  # the cause, for run.log
-        if comm.size > 1:
+    # the end
+
+    def failed(self, exc: Exception) -> Outcome:
+        """The outcome of an error during the run; called while it is handled."""
+        outcome = Outcome(f"failed: {type(exc).__name__}: {exc}", EXIT_FAILED, resumable=True)
+        self.log(f"run ended: {outcome.status}")
+        self.log.file_only(traceback.format_exc())  # the cause, for run.log
+        if self.comm.size > 1:
             # An error on one rank would leave the others waiting in a collective;
             # the history flushed so far stays on disk.
-            print(f"rank {comm.rank}: {status}", file=sys.stderr, flush=True)
-            comm.Abort(EXIT_FAILED)
-    finally:
-        if fields:
-            fields.write(solver.t)
-            fields.close()
-            fields.write_snapshots(out / "snapshots.nc")
-        flush(status)
-        if ended:
-            checkpoint.remove(out, comm)  # the run has ended: nothing to resume
-        log(f"{status}; {step} steps in {time.perf_counter() - wall0:.1f} s wall; history in {out / 'history.nc'}")
-        log.close()
-    return code, status
+            print(f"rank {self.comm.rank}: {outcome.status}", file=sys.stderr, flush=True)
+            self.comm.Abort(EXIT_FAILED)
+        return outcome
+
+    def finish(self, outcome: Outcome):
+        """Final fields and history with the run's status; the checkpoint removed unless resumable."""
+        if self.fields:
+            self.fields.write(self.solver.t)
+            self.fields.close()
+            self.fields.write_snapshots(self.out / "snapshots.nc")
+        self.flush(outcome.status)
+        if not outcome.resumable:
+            checkpoint.remove(self.out, self.comm)
+        self.log(
+            f"{outcome.status}; {self.steps} steps in {time.perf_counter() - self.wall0:.1f} s wall; "
+            f"history in {self.out / 'history.nc'}"
+        )
+        self.log.close()
 
 
-class _Diverged(Exception):
+def _load_label(solver, value):
+    if solver.setup.electric:
+        return f"φ = {value * solver.scales.potential:.1f} V"
+    return f"λ = {value:.4f}"
+
+
+RECENT_STEPS = 2  # nominal steps before a divergence within which a named instability explains it
+
+
+def diverged(solver, stability=None, dt_nom=0.0) -> Outcome:
     """Newton failed at the smallest step. When the stability analysis named an
-    instability within the last two nominal steps, the status says so: that is
-    most likely why no nearby equilibrium was found."""
-
-    RECENT_STEPS = 2
-
-    def __init__(self, solver, stability=None, dt_nom=0.0):
-        now = solver.setup.load_value(solver.t)
-        text = f"diverged at {_load_label(solver, now)} (t = {solver.t:.4g} s): {solver.last_failure}"
-        reach = self.RECENT_STEPS * abs(solver.setup.load_value(solver.t + dt_nom) - now)
-        recent = [e for e in (stability.events if stability else []) if abs(now - e.load) <= reach]
-        if recent:
-            text += f"; {_event_text(solver, recent[-1])} named by the stability analysis just before"
-        super().__init__(text)
+    instability within the last `RECENT_STEPS` nominal steps, the status says so:
+    that is most likely why no nearby equilibrium was found."""
+    now = solver.setup.load_value(solver.t)
+    text = f"diverged at {_load_label(solver, now)} (t = {solver.t:.4g} s): {solver.last_failure}"
+    reach = RECENT_STEPS * abs(solver.setup.load_value(solver.t + dt_nom) - now)
+    recent = [e for e in (stability.events if stability else []) if abs(now - e.load) <= reach]
+    if recent:
+        text += f"; {_event_text(solver, recent[-1])} named by the stability analysis just before"
+    return Outcome(text, EXIT_DIVERGED)
 
 
-class _Collapsed(Exception):
-    pass
-
-
-class _Unstable(Exception):
-    pass
-
-
-def _check_stop(solver, stability):
+def _stop_at(solver, stability) -> Outcome | None:
     """End the run at the instability `numerics.stop_at` names, once located."""
     e = stability.stop_event
     if e is None:
-        return
-    raise _Unstable(
+        return None
+    return Outcome(
         f"unstable at {_load_label(solver, e.load)} (numerics.stop_at = {stability.stop_at}): "
         f"{_event_text(solver, e, load=False)}; step ended at {_load_label(solver, solver.setup.load_value(solver.t))}"
     )
@@ -268,7 +376,7 @@ def _event_text(solver, e, load=True):
     return f"{e.instability}{mode}{at}, eigenvalue {e.eigenvalue:.3e}, largest amplitude near (x, y) = ({x:.4f}, {y:.4f}) mm"
 
 
-def _check_localisation(solver, rho_min, rho_recorded):
+def _localised(solver, rho_min, rho_recorded) -> Outcome | None:
     """End the run once the deformation inside a cell has localised to the mesh scale.
 
     Such a pattern can set in at a load that does not move with the mesh and
@@ -280,35 +388,38 @@ def _check_localisation(solver, rho_min, rho_recorded):
     the end of what the run can tell.
     """
     if rho_min <= 0.0 or rho_recorded >= rho_min:  # the step's record holds ρ: the place only when needed
-        return
+        return None
     rho, where, boundary = solver.localisation()
     if rho < rho_min:
         x, y = np.asarray(where) * solver.scales.length * 1e3
         cell = "a boundary cell" if boundary else "an interior cell"
-        raise _Unstable(
+        return Outcome(
             f"unstable at {_load_label(solver, solver.setup.load_value(solver.t))} "
             f"(numerics.localisation_ratio = {rho_min:g}): localisation, det F = {rho:.4g} × its cell's mean "
             f"in {cell} near (x, y) = ({x:.4f}, {y:.4f}) mm"
         )
+    return None
 
 
-def _check_collapse(solver, j_min):
+def _collapsed(solver, j_min) -> Outcome | None:
     """End the run once a cell has lost most of its volume (see LCESolver.min_jacobian)."""
     if j_min <= 0.0:
-        return
+        return None
     J, where, Jt = solver.observe.min_jacobian(volume_ratio=True)
     if J < j_min:
         x, y = np.asarray(where) * solver.scales.length * 1e3
         # three-field: J̃ there tells a cell that lost its volume from a mode of det F inside it
         there = "" if np.isnan(Jt) else f", J̃ = {Jt:.3f} there"
-        raise _Collapsed(
+        return Outcome(
             f"collapsed at {_load_label(solver, solver.setup.load_value(solver.t))} "
             f"(t = {solver.t:.4g} s): J = {J:.3f} < numerics.collapse_jacobian = {j_min:g} "
-            f"near (x, y) = ({x:.4f}, {y:.4f}) mm{there}"
+            f"near (x, y) = ({x:.4f}, {y:.4f}) mm{there}",
+            EXIT_COLLAPSED,
         )
+    return None
 
 
-def _record(solver, its, cuts, dt, wall0, stability=None):
+def _history_row(solver, its, cuts, dt, wall0, stability=None):
     sc = solver.scales
     rec = {
         "time": solver.t,

@@ -9,7 +9,8 @@ SNES stops. The acceptance rules (`ConvergenceRules`) are a named SNES
 convergence test whose thresholds are case parameters (numerics.newton_*).
 
 PETSc options live under the prefix `lce_`; a case file may override any
-(numerics.petsc_options, e.g. {snes_linesearch_type: bt}).
+(numerics.petsc_options, e.g. {snes_linesearch_type: bt}). The linear solve is
+a MUMPS LU whose controls are those of `lce_core.solve.mumps`.
 """
 
 from __future__ import annotations
@@ -21,17 +22,11 @@ import numpy as np
 from dolfinx.fem import petsc as fem_petsc
 from petsc4py import PETSc
 
+from lce_core.solve import mumps
+
 OPTIONS_PREFIX = "lce_"
 MAX_BACKTRACKS = 4
 MAX_CHORD_STEPS = 3  # chord iterations expected at most before a Jacobian is kept
-# MUMPS LU: AMD ordering (ICNTL(7) = 0) and column scaling (ICNTL(8) = 3). On the
-# bilayer tangents (7.7k-16k dofs, a mixed P2/P1 pattern) the automatic choices
-# factorise 1.4-1.6x slower. No scaling at all is as fast, but then MUMPS fails
-# on a three-field patch with K = 1e4 μ0 on triangles; column scaling does not.
-# Serial runs only: on two ranks the same controls left three-field
-# bending-published short of factor workspace (INFOG(1) = -9 even at ICNTL(14) =
-# 100), so a distributed factorisation keeps MUMPS's automatic choices.
-MUMPS_LU_ICNTL = {7: 0, 8: 3}
 Reason = PETSc.SNES.ConvergedReason
 
 
@@ -41,7 +36,7 @@ class NewtonFailure(RuntimeError):
 
 @dataclass
 class ConvergenceRules:
-    """When a Newton solve is done, and when it will not converge (see NUMERICS_FIELDS).
+    """When a Newton solve is done, and when it will not converge (see `lce_core.params.sections.Numerics`).
 
     - converged: |R| ≤ atol, or |R| ≤ rtol |R_0|;
     - stalled but accepted (recorded with the step): from the third residual
@@ -84,13 +79,13 @@ class ConvergenceRules:
         A chord iteration contracts |R| by about the factor the last one did (that
         factor is C|Δw|, C the tangent's Lipschitz constant over its norm), and costs
         a residual and a back-substitution instead of an assembly and a
-        factorisation (5-10 times less on the bilayers). So the Jacobian is kept
-        when the last iteration cut |R| by at least `chord_ratio` and, at that
-        rate, at most MAX_CHORD_STEPS more reach the tolerance. Never at the first
-        iteration of a step: each step starts from a Jacobian of its own, so a
-        step's iterates depend on its starting state only (a resumed run repeats
-        the uninterrupted one). Nor for the last increment `max_it` allows: a chord
-        increment is never judged a stall, so it must leave room for a fresh one.
+        factorisation. So the Jacobian is kept when the last iteration cut |R| by
+        at least `chord_ratio` and, at that rate, at most MAX_CHORD_STEPS more
+        reach the tolerance. Never at the first iteration of a step: each step
+        starts from a Jacobian of its own, so a step's iterates depend on its
+        starting state only (a resumed run repeats the uninterrupted one). Nor for
+        the last increment `max_it` allows: a chord increment is never judged a
+        stall, so it must leave room for a fresh one.
         """
         if self.chord_ratio <= 0.0 or len(norms) < 2 or len(norms) >= self.max_it - 1:
             return False
@@ -161,9 +156,7 @@ class NewtonSolver:
         self.snes.setType("newtonls")
         self.snes.getLineSearch().setType("basic")
         ksp = self.snes.getKSP()
-        ksp.setType("preonly")
-        ksp.getPC().setType("lu")
-        ksp.getPC().setFactorSolverType("mumps")
+        mumps.use_lu(ksp)
         self.snes.setFunction(self._residual, self.b)
         self.snes.setJacobian(self._jacobian, self.A)
         self.snes.setConvergenceTest(self._converged)
@@ -177,21 +170,8 @@ class NewtonSolver:
         for k, v in (petsc_options or {}).items():
             opts[f"{OPTIONS_PREFIX}{k}"] = v
         self.snes.setFromOptions()
-        self._set_mumps_controls(ksp)
+        mumps.set_lu_controls(ksp, self.A)  # after setFromOptions: only where the PC is still MUMPS LU
         self.norms, self.fresh, self.message, self._updated = [], [], "", None
-
-    def _set_mumps_controls(self, ksp):
-        """MUMPS_LU_ICNTL on the factor itself (not in the options database, where they
-        would reach every later solver of the process), on one rank; options given
-        as mat_mumps_icntl_* still override them, being read at the factorisation."""
-        pc = ksp.getPC()
-        if pc.getType() != "lu" or pc.getFactorSolverType() != "mumps" or ksp.getComm().getSize() > 1:
-            return
-        ksp.setOperators(self.A)
-        pc.setFactorSetUpSolverType()
-        factor = pc.getFactorMatrix()
-        for icntl, value in MUMPS_LU_ICNTL.items():
-            factor.setMumpsIcntl(icntl, value)
 
     def _forget_case_options(self):
         """Remove the case file's options from the database: they belong to this solver,
@@ -232,9 +212,9 @@ class NewtonSolver:
         fem_petsc.assemble_vector(b, self.residual)
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         # No lifting: `solve` gives w its Dirichlet values before the first iteration, so
-        # g - w = 0 on those dofs, the lifting term -J (g - w) vanishes (it cost 7 ms per
-        # residual on buckling-published, a Jacobian kernel on every boundary cell), and
-        # the rows set here, g - w, are 0: the increments keep the values.
+        # g - w = 0 on those dofs, the lifting term -J (g - w) vanishes (it would cost a
+        # Jacobian kernel on every boundary cell per residual), and the rows set here,
+        # g - w, are 0: the increments keep the values.
         # w, not x: SNES work vectors do not carry up-to-date ghost values.
         fem_petsc.set_bc(b, self.bcs, self.w.x.petsc_vec, -1.0)
         return b
@@ -288,26 +268,9 @@ class NewtonSolver:
         return self.snes.getIterationNumber(), self.norms
 
     def _factor_error(self) -> str:
-        """` (MUMPS INFOG(1) = …)` when the factorisation is what failed, else ''.
-
-        -8, -9, -11, -12, -13 and -14 are MUMPS running short of workspace, for
-        which the remedy is a larger relaxation ICNTL(14); -10 a singular matrix."""
-        pc = self.snes.getKSP().getPC()
-        if pc.getType() not in ("lu", "cholesky") or pc.getFactorSolverType() != "mumps":
-            return ""
-        try:
-            info = int(pc.getFactorMatrix().getMumpsInfog(1))
-        except PETSc.Error:
-            return ""
-        if info >= 0:
-            return ""
-        if info in (-8, -9, -11, -12, -13, -14):
-            hint = "factor workspace too small: raise its relaxation, e.g. numerics.petsc_options {mat_mumps_icntl_14: 400}"
-        elif info == -10:
-            hint = "numerically singular matrix"
-        else:
-            hint = "see the MUMPS manual"
-        return f" (MUMPS INFOG(1) = {info}: {hint})"
+        """` (MUMPS INFOG(1) = …)` when the factorisation is what failed, else '' (see
+        `mumps.factor_error`)."""
+        return mumps.factor_error(self.snes.getKSP().getPC())
 
     def destroy(self):
         self._forget_case_options()

@@ -22,6 +22,7 @@ from dolfinx.fem import petsc as fem_petsc
 from mpi4py import MPI
 
 from lce_core.cases import setup_for
+from lce_core.fem.boundary import Boundary, rectangle_mesh
 from lce_core.fem.branches import LocalUpdateError, ViscousBranches
 from lce_core.fem.forms import Forms
 from lce_core.fem.jit import form_options
@@ -48,7 +49,7 @@ class LCESolver:
         self.scales = case.scales
         num = case.numerics
         self.jit = form_options(num["jit_opt"])
-        self.msh = self.setup.mesh(comm)
+        self.msh = rectangle_mesh(self.setup, comm)
         self.state = MixedState(self.msh, case, self.setup.plane_stress)
         # the spaces and dof maps, for vectors and functions on them (fixed for the run)
         st = self.state
@@ -59,7 +60,8 @@ class LCESolver:
         self.load = fem.Constant(self.msh, 0.0)
         self.qd = QuadratureData(self.msh, num["quadrature_degree"])
         self.viscous = ViscousBranches(self.qd, self.constants, self.constants.branches)
-        self.bcs = self.setup.boundary_conditions(self.W, self.msh, self.load)
+        self.boundary = Boundary(self.setup.fixes(), self.W, self.msh, self.load)
+        self.bcs = self.boundary.bcs
         self.forms = Forms(self.state, MaterialModel(self.constants), self.viscous, self.qd, self.dt, case, self.jit)
         self.compile_time = self.forms.compile_time
         self.newton = NewtonSolver(
@@ -140,7 +142,7 @@ class LCESolver:
         """One load step of size dt [s]; Newton iterations, or None with the state restored."""
         self.dt.value = dt
         self.load.value = self.setup.load_value(self.t + dt)
-        self.setup.on_load(self, self.t + dt)
+        self.boundary.at_time(self.t + dt)
         self.state.predict(dt)
         predicted = self.state.w.x.array.copy() if self.state.rate is not None else None
         try:
@@ -209,7 +211,7 @@ class LCESolver:
         self.last_residual = saved["residual"]
         self.viscous.restore_state(saved["viscous"])
         self.load.value = self.setup.load_value(self.t)
-        self.setup.on_load(self, self.t)
+        self.boundary.at_time(self.t)
 
     # -- observables ------------------------------------------------------
     def integrals(self):
@@ -250,8 +252,9 @@ class LCESolver:
     def displacement_at(self, points, w=None):
         return self.observe.displacement_at(points, w)
 
-    def reaction(self, dofs) -> float:
-        return self.observe.reaction(dofs)
+    def reaction(self, name: str) -> float:
+        """The reaction force on the dofs of the case type's fix `name` (nondimensional)."""
+        return self.observe.reaction(self.boundary.dofs[name])
 
     def displacement(self, w=None):
         return self.state.displacement(w)
@@ -266,3 +269,7 @@ class LCESolver:
         """Add δw (an array on the mixed space) to the state as if it had always been
         there: the next step starts from the perturbed, motionless state."""
         self.state.shift(dw)
+
+    def owned_size(self) -> int:
+        """Dofs of the mixed space this rank owns: the PETSc layout of a vector on W."""
+        return self.state.owned_size

@@ -1,9 +1,7 @@
-"""Rule body: compare the threshold table with the reference (logic in threshold_regression.py beside it)."""
+"""Rule body: compare the threshold table with the reference (lce_core.analysis.regression)."""
 
-import threshold_regression as rg
+from lce_core.analysis.regression import write_regression
 
-spec = rg.Spec.from_config(snakemake.params.spec)
-table = rg.compare(rg.read_table(snakemake.input.table), rg.read_table(snakemake.input.reference), spec)
-table.to_csv(snakemake.output[0], index=False)
-with open(snakemake.log[0], "w") as log:
-    print(rg.render(table), file=log)
+write_regression(
+    snakemake.input.table, snakemake.input.reference, snakemake.params.spec, snakemake.output[0], snakemake.log[0]
+)

@@ -1,9 +1,5 @@
-"""Rule body: concatenate the per-sweep threshold tables into one tidy table."""
+"""Rule body: concatenate the per-sweep threshold tables into one tidy table (lce_core.analysis.aggregate)."""
 
-import pandas as pd
+from lce_core.analysis.aggregate import collect_tables
 
-tables = [pd.read_csv(p) for p in snakemake.input]
-out = pd.concat(tables, ignore_index=True, sort=False)
-out.to_csv(snakemake.output[0], index=False)
-with open(snakemake.log[0], "w") as log:
-    print(out.to_string(), file=log)
+collect_tables(list(snakemake.input), snakemake.output[0], snakemake.log[0])

@@ -1,14 +1,13 @@
 """Compare a threshold table with a reference table, run by run and threshold by threshold.
 
-    python workflow/scripts/threshold_regression.py NEW.csv REFERENCE.csv \
-        [--config config/config.yaml] [--out comparison.csv]
+    lce regress NEW.csv REFERENCE.csv [--config config/config.yaml] [--out comparison.csv]
+    python -m lce_core.analysis.regression NEW.csv REFERENCE.csv [...]   # the same
 
-pandas only (no dolfinx, not part of the lce_core package): the workflow's
-`regression` and `regress` rules (workflow/scripts/regression.py, regress.py),
-the command line above (any two tables, with the tolerances of a config's
-`regression` section; exit 1 naming every failed comparison, 2 on bad input)
-and tests/test_regression.py use it on CSV tables as written by the
-aggregation (one row per run).
+pandas only (no dolfinx): used on CSV tables as written by the aggregation (one
+row per run) by the workflow's `regression` and `regress` rules (`write_regression`,
+`check_regression`), by the command line above (any two tables, with the
+tolerances of a config's `regression` section; exit 1 naming every failed
+comparison, 2 on bad input) and by tests/test_regression.py.
 
 Which columns are thresholds. The key is (sweep, run); `case` names the case
 type and groups the report. The sweep axes (theta0, rate, ...) are inputs: they
@@ -300,11 +299,35 @@ def read_comparison(path) -> pd.DataFrame:
     return table
 
 
-def main(argv=None) -> int:
-    """Command line: compare NEW with REFERENCE, print the comparison, exit 1 if any failed."""
-    ap = argparse.ArgumentParser(
-        prog="threshold_regression.py", description="compare a threshold table with a reference, threshold by threshold"
-    )
+def write_regression(new, reference, section: dict, out, log) -> pd.DataFrame:
+    """Rule body of `regression`: compare the table `new` with `reference` (CSV paths)
+    with the tolerances of the config's regression `section`; the comparison to `out`
+    (CSV, written whatever the outcome: it explains a failure), its text to `log`."""
+    table = compare(read_table(new), read_table(reference), Spec.from_config(section))
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    table.to_csv(out, index=False)
+    Path(log).write_text(render(table) + "\n")
+    return table
+
+
+def check_regression(comparison, log) -> int:
+    """Rule body of `regress`: print a comparison table written by `write_regression`,
+    and the verdict (to `log` as well); 1 if a comparison failed (naming every one), else 0."""
+    table = read_comparison(comparison)
+    bad = failures(table)
+    if bad:
+        verdict = "\n  ".join([f"regress: {len(bad)} failed comparison(s) in {comparison}:", *bad])
+    else:
+        verdict = f"regress: all {len(table)} comparisons within tolerance"
+    text = render(table)
+    Path(log).write_text(f"{text}\n{verdict}\n")
+    print(text)
+    print(verdict, file=sys.stderr if bad else sys.stdout)
+    return 1 if bad else 0
+
+
+def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """The arguments of the command line (`lce regress`) on `ap`."""
     ap.add_argument("new", help="threshold table (results/thresholds.csv)")
     ap.add_argument("reference", help="reference threshold table")
     ap.add_argument(
@@ -313,7 +336,11 @@ def main(argv=None) -> int:
         help="workflow config whose regression section declares the tolerances",
     )
     ap.add_argument("--out", help="write the comparison table (CSV)")
-    args = ap.parse_args(argv)
+    return ap
+
+
+def run(args: argparse.Namespace) -> int:
+    """Compare args.new with args.reference, print the comparison; 1 if any failed, 2 on bad input."""
     try:
         section = (yaml.safe_load(Path(args.config).read_text()) or {}).get("regression")
         if not section:
@@ -332,6 +359,14 @@ def main(argv=None) -> int:
         return 1
     print(f"regression: all {len(table)} comparisons within tolerance")
     return 0
+
+
+def main(argv=None) -> int:
+    """Command line `lce regress NEW REFERENCE [--config ...] [--out ...]` (see the module's text)."""
+    ap = argparse.ArgumentParser(
+        prog="lce regress", description="compare a threshold table with a reference, threshold by threshold"
+    )
+    return run(add_arguments(ap).parse_args(argv))
 
 
 if __name__ == "__main__":

@@ -1,0 +1,355 @@
+"""Stability along a run: every accepted step assessed, every rise of the count located.
+
+The monitor keeps the last accepted state before each step; when the
+unstable count of the new state is higher, the critical point is bisected
+between the two (`lce_core.stability.locate`). It records per step the
+count, the lowest eigenvalues and their mode labels, and the skew part of the
+tangent (history variables and profiles); per run the events, the critical
+point, the director folds and the smallest stability margin (dataset
+attributes); and it can switch onto the branch of the first buckling mode by
+adding that mode to the critical state.
+
+Director folds: after the first (bisected) fold, a rise whose every new
+negative mode is a fold is listed at its step without bisection, since the
+director balance folds node after node as a transition sweeps a layer.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+
+import numpy as np
+
+from lce_core.stability.analysis import Assessment, StabilityAnalysis
+from lce_core.stability.locate import CriticalPoint, locate_critical
+from lce_core.stability.modes import as_function, max_abs
+
+
+class StabilityMonitor:
+    """Stability of every accepted step of a run: the record, the critical points
+    (each rise of the unstable count, bisected in load) and, optionally, branch
+    switching onto the first buckling mode.
+
+    The critical point of the run is its first instability that deforms the
+    body (buckling or a localised mode); director folds are recorded as events
+    of their own and never taken for it.
+    """
+
+    MAX_EVENTS = 8  # bisections per run; later rises are recorded in the count only
+    MAX_FOLDS = 1  # director folds bisected (eigen mode); later ones are listed at their step
+
+    def __init__(self, solver, numerics, dt, log=lambda m: None):
+        self.solver = solver
+        # the reference state's branches at the first step's Δt (the point data are
+        # otherwise only filled by the first Newton iteration)
+        solver.update_constitutive(dt)
+        self.log = log
+        self.analysis = StabilityAnalysis(solver, numerics["stability"], numerics["stability_eigenvalues"], dt)
+        self.switch = numerics["branch_switching"]
+        self.stop_at = numerics["stop_at"]
+        self.amplitude = numerics["branch_switch_amplitude"]
+        self.rtol = numerics["critical_rtol"]
+        self.events: list[CriticalPoint] = []
+        self.margin = (math.inf, math.nan, -2)  # lowest eigenvalue of a stable state, its load, its label
+        self.switched = False
+        self.time = 0.0  # assessments of the accepted steps [s]
+        self.bisection_time = 0.0  # locating critical points: re-solves and assessments [s]
+        self._before = None
+        self._last = self._assess()
+        self.log(
+            f"stability ({self.analysis.mode}): {self._describe(self._last)} at the start "
+            f"({self.analysis.expected_negatives} negatives owed to p and free φ)"
+        )
+
+    @property
+    def critical(self) -> CriticalPoint | None:
+        """The first instability that is not a director fold."""
+        return next((e for e in self.events if e.instability != "director-fold"), None)
+
+    @property
+    def stop_event(self) -> CriticalPoint | None:
+        """The event at which `numerics.stop_at` ends the run, once it has been located.
+
+        `critical`: the critical point (the path beyond it is an unstable
+        equilibrium unless the branch is switched). `pullin`: the first localised
+        mode; past it the smooth solution continues only as a mesh-scale
+        pattern (a crease, a collapsing cell), so its load is the end of what
+        the discretisation can represent.
+        """
+        if self.stop_at == "critical":
+            return self.critical
+        if self.stop_at == "pullin":
+            return next((e for e in self.events if e.instability == "pullin"), None)
+        return None
+
+    def _assess(self, eigen=None):
+        t0 = time.perf_counter()
+        a = self.analysis.assess(eigen)
+        self.time += time.perf_counter() - t0
+        return a
+
+    @staticmethod
+    def _describe(a):
+        eig = (
+            ""
+            if np.all(np.isnan(a.eigenvalues))
+            else ", lowest eigenvalues " + " ".join(f"{v:.3e}" for v in a.eigenvalues)
+        )
+        return f"{a.unstable_count} unstable mode(s){eig}"
+
+    def before_step(self):
+        """Keep the last accepted state (a bisection starts there); past MAX_EVENTS only
+        while the event `numerics.stop_at` asks for has not been located."""
+        awaiting = self.stop_at != "never" and self.stop_event is None
+        if len(self.events) < self.MAX_EVENTS or awaiting:
+            self._before = self.solver.save_state()
+
+    def after_step(self):
+        """Assess the new state; where the unstable count rises, locate the critical point."""
+        a = self._assess()
+        if self._before is not None and a.unstable_count > self._last.unstable_count:
+            if self._repeated_fold(a):
+                self._last, self._before = a, None
+                return
+            t0 = time.perf_counter()
+            after = self.solver.save_state()
+            cp, _ = locate_critical(
+                self.solver, self.analysis, self._before, after, self._last.unstable_count, self.rtol, self.log
+            )
+            self.events.append(cp)
+            self.log(
+                f"  stability: critical load {self._load_label(cp.load)} "
+                f"(bracket {self._load_label(cp.bracket[0])} - {self._load_label(cp.bracket[1])}): "
+                f"{cp.instability}, mode {cp.mode}, eigenvalue {cp.eigenvalue:.3e}, "
+                f"θ share {cp.director_share:.2f}, top-node share {cp.local_share:.2f}"
+            )
+            # a run that ends at this event is left at the step's end, not switched
+            ending = self.stop_event is not None
+            if self.switch and not self.switched and cp.instability == "buckling" and not ending:
+                self._perturb(cp.vector)  # continue from the critical state
+                self.switched = True
+                a = self._assess()
+            else:
+                self.solver.restore_state(after)
+            self.bisection_time += time.perf_counter() - t0
+        self._last = a
+        self._before = None
+
+    def _repeated_fold(self, a: Assessment) -> bool:
+        """A rise of the count after the first director fold is listed at its step without
+        bisection when every negative mode that is new (B-overlap below 1/2 with each
+        mode negative before the step and each event's mode) is a director fold: the
+        director balance folds node after node as the transition sweeps through a
+        layer, and bisecting each would cost a run's worth of re-solves without telling
+        more."""
+        folds = sum(e.instability == "director-fold" for e in self.events)
+        if folds < self.MAX_FOLDS:
+            return False
+        # Known: the modes negative before the step, and the events' modes. Without the
+        # former, a mode that went negative at an earlier listed fold (or one of the
+        # stable side's non-fold negatives) looked new at every later rise: each rise
+        # was bisected, and the bisection, which compares with the stable side, then
+        # found a fold (fig13_r, r = 2.3: 7 bisections). The negatives of the last
+        # full assessment (the last rise's, a bisection's unstable end) stand for those
+        # before the step while the count has not changed since; else they are computed.
+        an = self.analysis
+        if an.negative_modes is None or an.negative_count != self._last.unstable_count:
+            after = self.solver.save_state()
+            self.solver.restore_state(self._before)
+            an.assess(all_negative=True)
+            self.solver.restore_state(after)
+        known = an.negative_modes + [e.vector for e in self.events if e.vector is not None]
+        unknown = [
+            (lam, v)
+            for lam, v in an.assess(all_negative=True).negative()
+            if max((an.overlap(v, w) for w in known), default=0.0) < 0.5
+        ]
+        infos = [(lam, an.classify(v)) for lam, v in unknown]
+        if any(info["instability"] != "director-fold" for _, info in infos):
+            return False
+        if infos:
+            lam, info = min(infos, key=lambda p: p[0])
+            load = self.solver.setup.load_value(self.solver.t)
+            before = self.solver.setup.load_value(self._before["t"])
+            self.events.append(
+                CriticalPoint(load=load, bracket=(before, load), eigenvalue=float(lam), vector=None, **info)
+            )
+            self.log(
+                f"  stability: director fold between {self._load_label(before)} and "
+                f"{self._load_label(load)} (not bisected)"
+            )
+        return True
+
+    def _perturb(self, vec):
+        """w ← w + a v on the unstable state (and on its committed copies, so that no
+        velocity is created): the next step follows the branch of that mode."""
+        s = self.solver
+        du = as_function(s, vec).x.array
+        u = du[s.u_map]
+        umax = max_abs(s.comm, u)
+        i = int(np.argmax(np.abs(u))) if u.size else 0
+        sign = 1.0 if (u.size == 0 or u[i] >= 0) else -1.0
+        sign = s.comm.bcast(sign, root=0)
+        scale = sign * self.amplitude / max(umax, 1e-300)
+        s.perturb(scale * du)
+        self.analysis.negative_modes = None  # the state has left the one they belong to
+        self.log(f"  stability: branch switching, critical mode added with max |u| = {self.amplitude:g} Ly")
+
+    def _load_label(self, load):
+        s = self.solver
+        if s.setup.electric:
+            return f"{load * s.scales.potential:.1f} V"
+        return f"λ = {load:.6f}"
+
+    # ------------------------------------------------------------ output
+    def record(self) -> dict:
+        a = self._last
+        labels = self._mode_labels(a)
+        lowest = a.eigenvalues[0]
+        # the smallest margin of a stable state: where an imperfect bifurcation (the
+        # eigenvalue dips toward zero and recovers, no crossing) comes closest
+        if a.unstable_count == 0 and np.isfinite(lowest) and lowest < self.margin[0]:
+            self.margin = (float(lowest), self.solver.setup.load_value(self.solver.t), int(labels[0]))
+        return {
+            "unstable_count": a.unstable_count,
+            "stability_eigenvalues": a.eigenvalues.copy(),
+            "stability_eigenmodes": labels,
+            "tangent_asymmetry": a.asymmetry,
+        }
+
+    def _mode_labels(self, a: Assessment) -> np.ndarray:
+        """Per recorded eigenpair: its clamped-clamped mode number (global modes), 0 for a
+        localised mode, -1 for a director mode; -2 where not computed."""
+        labels = np.full(self.analysis.n_eigs, -2, dtype=np.int64)
+        for i, v in enumerate(a.vectors[: self.analysis.n_eigs]):
+            info = self.analysis.classify(v)
+            labels[i] = {"director-fold": -1, "pullin": 0}.get(info["instability"], info["mode"])
+        return labels
+
+    def history_variables(self) -> dict:
+        return {
+            "unstable_count": ("1", "negative eigenvalues of the quasi-static Hessian reduced on (u, θ)"),
+            "tangent_asymmetry": ("1", "‖A - Aᵀ‖/‖A + Aᵀ‖ of the quasi-static tangent"),
+        }
+
+    def history_profiles(self) -> dict:
+        n = self.analysis.n_eigs
+        return {
+            "stability_eigenmodes": (
+                "eig",
+                np.arange(n),
+                "1",
+                "kind of each recorded eigenpair: clamped-clamped mode number of a global mode "
+                "(0 where the case has no mode numbering), 0 localised, -1 director, -2 not computed",
+                "1",
+            ),
+            "stability_eigenvalues": (
+                "eig",
+                np.arange(n),
+                "1",
+                "lowest eigenvalues of the quasi-static Hessian reduced on (u, θ), per unit "
+                "L2-norm of (u/Ly, θ), in units of μ0/Ly² (NaN: not computed)",
+                "1",
+            ),
+        }
+
+    def _si(self, load):
+        s = self.solver
+        return load * s.scales.potential if s.setup.electric else load
+
+    def _event(self, e: CriticalPoint) -> dict:
+        return {
+            "load": self._si(e.load),
+            "instability": e.instability,
+            "mode": e.mode,
+            "eigenvalue": e.eigenvalue,
+            "parity": None if math.isnan(e.parity) else e.parity,
+            "location_m": [float(v) * self.solver.scales.length for v in e.location],
+        }
+
+    def attributes(self) -> dict:
+        """critical_load [V or 1], critical_mode, instability, critical_location [m] (+ details).
+
+        `instability` is "none" when the run stayed stable or only its director
+        folded; the folds are in `director_fold_load` and the events list.
+        """
+        unit = "V" if self.solver.setup.electric else "1"
+        folds = [e for e in self.events if e.instability == "director-fold"]
+        out = {
+            "stability_mode": self.analysis.mode,
+            "stability_time_s": self.time,
+            "stability_bisection_time_s": self.bisection_time,
+            "stability_saddle_negatives": self.analysis.expected_negatives,
+            "stability_events_json": json.dumps([self._event(e) for e in self.events]),
+            "director_fold_load": self._si(folds[0].load) if folds else np.nan,
+            "director_fold_load_units": unit,
+            "critical_load_units": unit,
+            "critical_location_units": "m",
+            "stability_margin_min": self.margin[0] if math.isfinite(self.margin[0]) else np.nan,
+            "stability_margin_load": self._si(self.margin[1]),
+            "stability_margin_load_units": unit,
+            "stability_margin_mode": self.margin[2],
+        }
+        cp = self.critical
+        if cp is None:
+            out.update(critical_load=np.nan, critical_mode=0, instability="none", critical_location=[np.nan, np.nan])
+            return out
+        out.update(
+            critical_load=self._si(cp.load),
+            critical_bracket=[self._si(b) for b in cp.bracket],
+            critical_mode=cp.mode if cp.instability == "buckling" else 0,
+            instability=cp.instability,
+            critical_location=[float(v) * self.solver.scales.length for v in cp.location],
+            critical_eigenvalue=cp.eigenvalue,
+            critical_parity=cp.parity,
+            critical_director_share=cp.director_share,
+            critical_local_share=cp.local_share,
+            critical_mode_coefficients=[float(c) for c in cp.mode_coefficients],
+        )
+        return out
+
+    # ------------------------------------------------------------ checkpoint
+    def checkpoint_state(self) -> dict:
+        """Picklable state (this rank's part of the eigenvectors as arrays)."""
+
+        def arr(v):
+            return None if v is None else v.getArray(readonly=True).copy()
+
+        events = [
+            {f: getattr(e, f) for f in CriticalPoint.__dataclass_fields__} | {"vector": arr(e.vector)}
+            for e in self.events
+        ]
+        last = self._last
+        modes = self.analysis.negative_modes
+        return {
+            "events": events,
+            "margin": self.margin,
+            "switched": self.switched,
+            "time": self.time,
+            "bisection_time": self.bisection_time,
+            "last": (last.unstable_count, last.eigenvalues.copy(), last.asymmetry),
+            "negative_modes": None if modes is None else [arr(v) for v in modes],
+            "negative_count": self.analysis.negative_count,
+        }
+
+    def restore_checkpoint(self, state: dict):
+        def vec(a):
+            if a is None:
+                return None
+            v = self.analysis.A.createVecRight()
+            v.getArray()[:] = a
+            return v
+
+        self.events = [CriticalPoint(**(e | {"vector": vec(e["vector"])})) for e in state["events"]]
+        self.margin, self.switched = state["margin"], state["switched"]
+        self.time, self.bisection_time = state["time"], state["bisection_time"]
+        count, values, asym = state["last"]
+        self._last = Assessment(count, values, asym)
+        modes = state.get("negative_modes")
+        self.analysis.negative_modes = None if modes is None else [vec(a) for a in modes]
+        self.analysis.negative_count = state.get("negative_count", -1)
+
+    def destroy(self):
+        self.analysis.destroy()
