@@ -45,6 +45,14 @@ def run_thresholds(ds: xr.Dataset) -> dict:
         out["critical_kV" if axis == "phi" else "critical_stretch"] = crit / 1e3 if axis == "phi" else crit
         out["critical_mode"] = int(ds.attrs["critical_mode"])
         out["instability"] = str(ds.attrs["instability"])
+        # the growth analysis (numerics.growth_rates): where growth of any rate begins (onset), where
+        # nothing but inertia limits it (instantaneous); the step tangent's crossing is a step-resolution flag
+        for name in ("onset", "instantaneous", "step_resolution"):
+            if f"{name}_load" in ds.attrs:
+                v = float(ds.attrs[f"{name}_load"])
+                out[f"{name}_kV" if axis == "phi" else f"{name}_stretch"] = v / 1e3 if axis == "phi" else v
+                if f"{name}_mode" in ds.attrs:
+                    out[f"{name}_mode"] = int(ds.attrs[f"{name}_mode"])
         if "stability_margin_load" in ds.attrs:  # closest approach of a stable state (imperfect bifurcation)
             m = float(ds.attrs["stability_margin_load"])
             out["margin_kV" if axis == "phi" else "margin_stretch"] = m / 1e3 if axis == "phi" else m

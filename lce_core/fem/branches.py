@@ -130,6 +130,22 @@ class ViscousBranches:
         self._dFv_dg = dFv_dg
         self.qd.write(self.tangent, A)
 
+    def linearise_committed(self, dt):
+        """Σ_i A_i into `tangent` at the committed state (Fv = Fv_n, the current g) for a
+        step of length Δt, without advancing the branches.
+
+        This is the branches' answer to a perturbation growing like e^{st} with
+        s = 1/Δt: the flow rule Ḟv = M̂ Fv/τ linearised about Fv_n gives s δFv =
+        δ(M̂ Fv)/τ, which is the backward-Euler residual R = Fv - Fv_n - Δt M̂ Fv/τ
+        linearised at Fv = Fv_n. Δt = 0 is the glassy response (no flow). The
+        branch state (Fv, the predictor) is left as it was.
+        """
+        if self.kernel is None:
+            return
+        mu, c = self._branch_constants(dt)
+        _, A = self.kernel.tangent(mu, c, self.g, self.Fv_n, self.Fv_n)
+        self.qd.write(self.tangent, A)
+
     def commit(self):
         """Accept the step: Fv_n ← Fv."""
         self.Fv_n = np.array(self.Fv, copy=True)

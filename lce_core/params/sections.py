@@ -283,6 +283,11 @@ class Numerics(Section):
         1e-3, "1", "size of that perturbation, max |u| / Ly", ge=0, le=0.5,
         why="the mode is added as a small perturbation of the state",
     )
+    growth_rates: Flag = param(
+        False, "", "growth of unstable modes from the rate operator 𝒦(s) at every assessed step: the relaxed and "
+        "instantaneous unstable counts, each unstable mode's growth rate, and the onset and instantaneous critical "
+        "points (docs/stability.md); needs numerics.stability other than off",
+    )
     stop_at: Choice("never", "critical", "pullin") = param(
         "never", "", "end the run (status `unstable`) at an instability the stability analysis names: never; "
         "critical (its critical point: buckling or pull-in); pullin (the first localised mode, after any "
@@ -298,6 +303,11 @@ class Numerics(Section):
                 "numerics.stop_at = {stop_at} needs the stability analysis: set numerics.stability to inertia or "
                 "eigen, or stop_at to never",
                 {"stop_at": self.stop_at},
+            )
+        if self.growth_rates and self.stability == "off":
+            raise PydanticCustomError(
+                "conflict",
+                "numerics.growth_rates needs the stability analysis: set numerics.stability to inertia or eigen",
             )
         return self
 

@@ -137,6 +137,44 @@ class LCESolver:
             if saved_branches is not None:
                 self.viscous.restore_state(saved_branches)
 
+    def assemble_rate_operator(self, A, s: float):
+        """The rate operator 𝒦(s) at the committed state into A (docs/stability.md):
+
+            𝒦(s) = K_eq + Σ_i A_i(Δt = 1/s, Fv = Fv_n) + s (γ1 M_θ + η0 K_KV) + s² ρ M_u,
+
+        the linearisation of the evolution equations about the state for a
+        perturbation growing like e^{st}. It is the Newton tangent of a step of
+        Δt = 1/s taken at w = w_n (where Ḟ and θ̇ vanish, so the dashpots give
+        exactly s η0 K_KV and s γ1 M_θ), with the branches linearised at their
+        committed Fv and the Newmark mass ρ/(β Δt²) scaled by β to s² ρ.
+        s = inf: the instantaneous operator, branches glassy (Δt = 0) and no rate
+        terms. The pointwise state is left as it was.
+        """
+        v, c = self.viscous, self.constants
+        saved_tangent, saved_g = v.tangent.x.array.copy(), v.g
+        saved = {k: float(getattr(c, k).value) for k in RATE_CONSTANTS}
+        saved_dt = float(self.dt.value)
+        instantaneous = s == float("inf")
+        try:
+            # g from w: after a branch switch w has moved since the last update
+            v.set_g(self.qd.evaluate(self.forms.g_expr))
+            v.linearise_committed(0.0 if instantaneous else 1.0 / s)
+            if instantaneous:
+                for k in saved:
+                    getattr(c, k).value = 0.0
+            else:
+                self.dt.value = 1.0 / s
+                c.rho.value = saved["rho"] * self.case.numerics["newmark_beta"]
+            A.zeroEntries()
+            fem_petsc.assemble_matrix(A, self.forms.jacobian, bcs=self.bcs)
+            A.assemble()
+        finally:
+            for k, val in saved.items():
+                getattr(c, k).value = val
+            self.dt.value = saved_dt
+            v.tangent.x.array[:] = saved_tangent
+            v.g = saved_g
+
     # -- step transaction -------------------------------------------------
     def try_step(self, dt):
         """One load step of size dt [s]; Newton iterations, or None with the state restored."""

@@ -48,15 +48,16 @@ class Assessment:
 class StabilityAnalysis:
     """Inertia count and lowest eigenpairs of the quasi-static tangent of a solver's state."""
 
-    def __init__(self, solver, mode: str, n_eigs: int = 4, dt: float | None = None):
+    def __init__(self, solver, mode: str, n_eigs: int = 4, dt: float | None = None, tangent=None):
         if mode not in MODES[1:]:
             raise ValueError(f"stability mode must be one of {', '.join(MODES[1:])}, got {mode!r}")
         self.solver = solver
         self.mode = mode
         self.n_eigs = n_eigs
         self.comm = solver.comm
-        # dt: the step over which the branches are condensed (None: the last step's)
-        self.tangent = QuasiStaticTangent(solver, dt)
+        # the operator: by default the quasi-static step tangent, its branches condensed
+        # over dt (None: the last step's); or any SymmetricTangent (e.g. a RateTangent)
+        self.tangent = QuasiStaticTangent(solver, dt) if tangent is None else tangent
         self.A, self.B = self.tangent.A, self.tangent.B
         self.expected_negatives = self.tangent.saddle_negatives
         self.classifier = ModeClassifier(solver, self.B)

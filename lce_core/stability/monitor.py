@@ -25,6 +25,7 @@ import numpy as np
 from lce_core.stability.analysis import Assessment, StabilityAnalysis
 from lce_core.stability.locate import CriticalPoint, locate_critical
 from lce_core.stability.modes import as_function, max_abs
+from lce_core.stability.rate import MAX_MODES, GrowthAnalysis
 
 
 class StabilityMonitor:
@@ -57,6 +58,11 @@ class StabilityMonitor:
         self.time = 0.0  # assessments of the accepted steps [s]
         self.bisection_time = 0.0  # locating critical points: re-solves and assessments [s]
         self._before = None
+        # growth of unstable modes (numerics.growth_rates): the rate operator's counts,
+        # each unstable mode's rate and mode number, the onset and instantaneous points
+        self.growth = GrowthAnalysis(solver, numerics["stability_eigenvalues"]) if numerics["growth_rates"] else None
+        self.onset = self.instantaneous = None  # CriticalPoint of each count's first rise
+        self._growth = self._assess_growth(None)
         self._last = self._assess()
         self.log(
             f"stability ({self.analysis.mode}): {self._describe(self._last)} at the start "
@@ -103,11 +109,14 @@ class StabilityMonitor:
         """Keep the last accepted state (a bisection starts there); past MAX_EVENTS only
         while the event `numerics.stop_at` asks for has not been located."""
         awaiting = self.stop_at != "never" and self.stop_event is None
+        awaiting |= self.growth is not None and (self.onset is None or self.instantaneous is None)
         if len(self.events) < self.MAX_EVENTS or awaiting:
             self._before = self.solver.save_state()
 
     def after_step(self):
         """Assess the new state; where the unstable count rises, locate the critical point."""
+        if self.growth is not None:
+            self._after_step_growth()
         a = self._assess()
         if self._before is not None and a.unstable_count > self._last.unstable_count:
             if self._repeated_fold(a):
@@ -136,6 +145,51 @@ class StabilityMonitor:
             self.bisection_time += time.perf_counter() - t0
         self._last = a
         self._before = None
+
+    # ------------------------------------------------------------ growth
+    def _assess_growth(self, last):
+        """(relaxed count, instantaneous count, growth rates, their mode numbers) of the
+        committed state; rates only where the relaxed count says a mode grows."""
+        if self.growth is None:
+            return None
+        g = self.growth
+        t0 = time.perf_counter()
+        relaxed = g.relaxed.assess(eigen=False).unstable_count
+        instantaneous = g.instantaneous.assess(eigen=False).unstable_count
+        rates = np.full(MAX_MODES, np.nan)
+        modes = np.full(MAX_MODES, -2, dtype=np.int64)
+        if relaxed > 0:
+            found = g.growth_rates(relaxed, None if last is None else last[2])
+            rates[: found.size] = found
+            for k, sk in enumerate(found):
+                lam, vec = g.mode_of(k + 1, sk)
+                if vec is not None:
+                    info = g.classify(vec)
+                    modes[k] = {"director-fold": -1, "pullin": 0}.get(info["instability"], info["mode"])
+        self.time += time.perf_counter() - t0
+        return relaxed, instantaneous, rates, modes
+
+    def _after_step_growth(self):
+        """Growth record of the new state; the first rise of the relaxed count (onset) and of
+        the instantaneous count, bisected in load."""
+        last, self._growth = self._growth, self._assess_growth(self._growth)
+        if self._before is None:
+            return
+        after = self.solver.save_state()
+        located = False
+        for name, k, an in (("onset", 0, self.growth.relaxed), ("instantaneous", 1, self.growth.instantaneous)):
+            if getattr(self, name) is None and self._growth[k] > last[k]:
+                t0 = time.perf_counter()
+                cp, _ = locate_critical(self.solver, an, self._before, after, last[k], self.rtol, self.log)
+                self.bisection_time += time.perf_counter() - t0
+                setattr(self, name, cp)
+                located = True
+                self.log(
+                    f"  growth: {name} at {self._load_label(cp.load)} (bracket {self._load_label(cp.bracket[0])}"
+                    f" - {self._load_label(cp.bracket[1])}): {cp.instability}, mode {cp.mode}"
+                )
+        if located:
+            self.solver.restore_state(after)
 
     def _repeated_fold(self, a: Assessment) -> bool:
         """A rise of the count after the first director fold is listed at its step without
@@ -212,12 +266,21 @@ class StabilityMonitor:
         # eigenvalue dips toward zero and recovers, no crossing) comes closest
         if a.unstable_count == 0 and np.isfinite(lowest) and lowest < self.margin[0]:
             self.margin = (float(lowest), self.solver.setup.load_value(self.solver.t), int(labels[0]))
-        return {
+        out = {
             "unstable_count": a.unstable_count,
             "stability_eigenvalues": a.eigenvalues.copy(),
             "stability_eigenmodes": labels,
             "tangent_asymmetry": a.asymmetry,
         }
+        if self._growth is not None:
+            relaxed, instantaneous, rates, modes = self._growth
+            out.update(
+                relaxed_unstable_count=relaxed,
+                instantaneous_unstable_count=instantaneous,
+                growth_rates=rates.copy(),
+                growth_modes=modes.copy(),
+            )
+        return out
 
     def _mode_labels(self, a: Assessment) -> np.ndarray:
         """Per recorded eigenpair: its clamped-clamped mode number (global modes), 0 for a
@@ -229,14 +292,47 @@ class StabilityMonitor:
         return labels
 
     def history_variables(self) -> dict:
-        return {
-            "unstable_count": ("1", "negative eigenvalues of the quasi-static Hessian reduced on (u, θ)"),
+        out = {
+            "unstable_count": (
+                "1",
+                "negative eigenvalues of the quasi-static step tangent reduced on (u, θ): modes growing faster than "
+                "one e-fold per nominal step",
+            ),
             "tangent_asymmetry": ("1", "‖A - Aᵀ‖/‖A + Aᵀ‖ of the quasi-static tangent"),
         }
+        if self.growth is not None:
+            out.update(
+                relaxed_unstable_count=("1", "unstable modes of the relaxed rate operator 𝒦(0+): modes growing at all"),
+                instantaneous_unstable_count=(
+                    "1",
+                    "unstable modes of the instantaneous operator (branches glassy, no dashpots, no inertia)",
+                ),
+            )
+        return out
 
     def history_profiles(self) -> dict:
         n = self.analysis.n_eigs
-        return {
+        growth = {}
+        if self.growth is not None:
+            growth = {
+                "growth_rates": (
+                    "growth_mode",
+                    np.arange(MAX_MODES),
+                    "1/s",
+                    "growth rate s_k of each unstable mode, fastest first, from the rate operator 𝒦(s) "
+                    "(inf: nothing limits it; NaN: no such mode)",
+                    "1",
+                ),
+                "growth_modes": (
+                    "growth_mode",
+                    np.arange(MAX_MODES),
+                    "1",
+                    "kind of each growing mode: clamped-clamped mode number of a global mode, 0 localised, "
+                    "-1 director, -2 none",
+                    "1",
+                ),
+            }
+        return growth | {
             "stability_eigenmodes": (
                 "eig",
                 np.arange(n),
@@ -292,7 +388,23 @@ class StabilityMonitor:
             "stability_margin_load_units": unit,
             "stability_margin_mode": self.margin[2],
         }
+        if self.growth is not None:
+            out["growth_relaxed_rate"] = self.growth.s_relaxed
+            out["growth_relaxed_rate_units"] = "1/s"
+            out["growth_factorisations"] = self.growth.factorisations
+            for name in ("onset", "instantaneous"):
+                e = getattr(self, name)
+                out[f"{name}_load"] = np.nan if e is None else self._si(e.load)
+                out[f"{name}_load_units"] = unit
+                out[f"{name}_mode"] = 0 if e is None or e.instability != "buckling" else e.mode
+                out[f"{name}_instability"] = "none" if e is None else e.instability
         cp = self.critical
+        if self.growth is not None:
+            # beside onset and instantaneous, the step tangent's crossing named for what it is:
+            # where a mode outgrows one e-fold per nominal step
+            out["step_resolution_load"] = np.nan if cp is None else self._si(cp.load)
+            out["step_resolution_load_units"] = unit
+            out["step_resolution_mode"] = 0 if cp is None or cp.instability != "buckling" else cp.mode
         if cp is None:
             out.update(critical_load=np.nan, critical_mode=0, instability="none", critical_location=[np.nan, np.nan])
             return out
@@ -332,7 +444,14 @@ class StabilityMonitor:
             "last": (last.unstable_count, last.eigenvalues.copy(), last.asymmetry),
             "negative_modes": None if modes is None else [arr(v) for v in modes],
             "negative_count": self.analysis.negative_count,
+            "growth": self._growth,
+            "onset": None if self.onset is None else self._point_state(self.onset),
+            "instantaneous": None if self.instantaneous is None else self._point_state(self.instantaneous),
         }
+
+    @staticmethod
+    def _point_state(e):
+        return {f: getattr(e, f) for f in CriticalPoint.__dataclass_fields__} | {"vector": None}
 
     def restore_checkpoint(self, state: dict):
         def vec(a):
@@ -350,6 +469,12 @@ class StabilityMonitor:
         modes = state.get("negative_modes")
         self.analysis.negative_modes = None if modes is None else [vec(a) for a in modes]
         self.analysis.negative_count = state.get("negative_count", -1)
+        self._growth = state.get("growth")
+        for name in ("onset", "instantaneous"):
+            e = state.get(name)
+            setattr(self, name, None if e is None else CriticalPoint(**e))
 
     def destroy(self):
         self.analysis.destroy()
+        if self.growth is not None:
+            self.growth.destroy()

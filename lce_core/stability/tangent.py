@@ -90,32 +90,25 @@ def saddle_negatives(solver) -> int:
     return s.comm.allreduce(count)
 
 
-class QuasiStaticTangent:
-    """The symmetric part of a solver's quasi-static tangent, with the pencil's mass B and
-    the negatives n_p + n_φ,free the saddle point owes (see the module docstring).
+class SymmetricTangent:
+    """The symmetric part of an operator assembled on a solver's mixed space, with the
+    pencil's mass B and the negatives n_p + n_φ,free the saddle point owes (see the
+    module docstring). Subclasses say which operator (`_assemble_into`)."""
 
-    `dt`: the step over which the branches are condensed (None: the last step's).
-    """
-
-    def __init__(self, solver, dt: float | None = None):
+    def __init__(self, solver):
         self.solver = solver
-        self.dt = dt
         self.A = solver.create_tangent_matrix()
         self.B = mass_matrix(solver)
         self.saddle_negatives = saddle_negatives(solver)
         self._S = self._T = None
 
-    def assemble(self):
-        """(S, asymmetry): S = (A + Aᵀ)/2 of the consistent tangent without inertia and
-        viscous regularisation, and ‖A - Aᵀ‖_F / ‖A + Aᵀ‖_F.
+    def _assemble_into(self, A):
+        raise NotImplementedError
 
-        The branches are condensed over one step of `dt` from the current
-        (committed) state: the tangent of the next load increment. A fixed
-        `dt` (the run's nominal step) makes every assessment of a run, the
-        bisection's short sub-steps included, ask the same question; the
-        branches' relaxation over Δt is what softens the tangent at slow ramps.
-        """
-        self.solver.assemble_quasi_static_tangent(self.A, self.dt)
+    def assemble(self):
+        """(S, asymmetry): S = (A + Aᵀ)/2 of the operator at the solver's state, and
+        ‖A - Aᵀ‖_F / ‖A + Aᵀ‖_F."""
+        self._assemble_into(self.A)
         # One matrix object for every state, with the (structurally symmetric) pattern
         # of the form: the factorisations reuse their symbolic analysis.
         if self._S is None:
@@ -137,3 +130,35 @@ class QuasiStaticTangent:
         for obj in (self.A, self.B, self._S, self._T):
             if obj is not None:
                 obj.destroy()
+
+
+class QuasiStaticTangent(SymmetricTangent):
+    """The consistent tangent without inertia and viscous regularisation, the branches
+    condensed over one step of `dt` from the current (committed) state (None: the last
+    step's): the tangent of the next load increment.
+
+    A fixed `dt` (the run's nominal step) makes every assessment of a run, the
+    bisection's short sub-steps included, ask the same question; the branches'
+    relaxation over Δt is what softens it at slow ramps. It is the rate operator
+    𝒦(1/Δt) with the dashpots dropped (`RateTangent`): its count says which modes
+    grow faster than one e-fold per nominal step, a step-resolution flag.
+    """
+
+    def __init__(self, solver, dt: float | None = None):
+        super().__init__(solver)
+        self.dt = dt
+
+    def _assemble_into(self, A):
+        self.solver.assemble_quasi_static_tangent(A, self.dt)
+
+
+class RateTangent(SymmetricTangent):
+    """The rate operator 𝒦(s) at the committed state (`LCESolver.assemble_rate_operator`);
+    `s` [1/s] may be changed between assemblies (inf: the instantaneous operator)."""
+
+    def __init__(self, solver, s: float):
+        super().__init__(solver)
+        self.s = s
+
+    def _assemble_into(self, A):
+        self.solver.assemble_rate_operator(A, self.s)

@@ -1,0 +1,126 @@
+"""Growth rates of unstable modes from the rate operator 𝒦(s) (docs/stability.md).
+
+Linearised about a state on the path, a perturbation growing like e^{st}
+meets 𝒦(s) = K_eq + Σ_i A_i(Δt = 1/s) + s (γ1 M_θ + η0 K_KV) + s² ρ M_u
+(`LCESolver.assemble_rate_operator`). Its symmetric part stiffens as s grows
+(branches less relaxed, dashpots and inertia larger), so the unstable count of
+𝒦(s), negatives of its LDLᵀ factor less the n_p + n_φ,free the saddle point
+owes, is the number of modes growing faster than s, and each mode's growth
+rate s_k is where the count falls below k: found by bisection in log s on the
+count alone.
+
+Two limits bound every rate:
+
+- relaxed (s → 0+, here s = RELAXED_FACTOR / τ_max): branches fully relaxed
+  about their committed state, dashpots gone. Its count rises where growth of
+  any rate begins: the onset of instability.
+- instantaneous (s = ∞): branches glassy, no dashpots, no inertia. Past its
+  rise nothing in the constitutive model limits growth; only inertia
+  (s² ρ) and the dashpots do, and without them s_k = ∞.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from lce_core.stability.analysis import StabilityAnalysis
+from lce_core.stability.tangent import RateTangent
+
+RELAXED_FACTOR = 1e-4  # s τ_max of the relaxed limit: a branch keeps ~RELAXED_FACTOR/2 of its modulus
+S_MAX = 1e12  # 1/s: a growth rate beyond this is reported as inf (nothing limits it)
+RATE_RTOL = 1e-2  # relative tolerance of a growth rate
+MAX_MODES = 4  # growth rates computed per state (the fastest ones)
+
+
+def relaxed_rate(branches) -> float:
+    """The s [1/s] standing for s → 0+: RELAXED_FACTOR over the longest relaxation time."""
+    taus = [tau for _, tau in branches]
+    return RELAXED_FACTOR / max(taus) if taus else RELAXED_FACTOR
+
+
+class GrowthAnalysis:
+    """Counts of the rate operator and growth rates of a solver's committed state.
+
+    `relaxed` and `instantaneous` are StabilityAnalysis objects on the two
+    limiting operators (their `assess` gives counts and eigenpairs, and the
+    critical-point bisection works with them as with the step tangent);
+    `at(s)` counts modes growing faster than s.
+    """
+
+    def __init__(self, solver, n_eigs: int = 4):
+        self.solver = solver
+        self.s_relaxed = relaxed_rate(solver.constants.branches)
+        self.relaxed = StabilityAnalysis(solver, "inertia", n_eigs, tangent=RateTangent(solver, self.s_relaxed))
+        self.instantaneous = StabilityAnalysis(solver, "inertia", n_eigs, tangent=RateTangent(solver, math.inf))
+        self._rate = StabilityAnalysis(solver, "eigen", n_eigs, tangent=RateTangent(solver, 1.0))
+        self.factorisations = 0
+
+    def at(self, s: float) -> int:
+        """Modes growing faster than s [1/s]: the unstable count of 𝒦(s)."""
+        self._rate.tangent.s = s
+        self.factorisations += 1
+        return self._rate.assess(eigen=False).unstable_count
+
+    def growth_rates(self, n_unstable: int, guess=None) -> np.ndarray:
+        """The growth rates [1/s] of the n_unstable fastest-growing modes (at most
+        MAX_MODES), descending; inf where nothing limits the growth.
+
+        `n_unstable` is the relaxed count (modes growing at any rate); `guess`,
+        the last state's rates, brackets each bisection when the path is smooth.
+        """
+        n = min(n_unstable, MAX_MODES)
+        rates = np.full(n, np.nan)
+        for k in range(1, n + 1):
+            hint = None
+            if guess is not None and k <= len(guess) and np.isfinite(guess[k - 1]):
+                hint = float(guess[k - 1])
+            rates[k - 1] = self._rate_of(k, hint, rates[k - 2] if k > 1 else math.inf)
+        return rates
+
+    def _rate_of(self, k: int, hint, above: float) -> float:
+        """sup {s: count(s) ≥ k}, bisected in log s to RATE_RTOL (`above`: the rate of
+        mode k - 1, an upper bound)."""
+        lo, hi = self.s_relaxed, min(above, S_MAX)  # count(lo) ≥ k by the caller's n_unstable
+        if hint is not None:  # the last state's rate: try a narrow bracket about it first
+            a, b = max(hint / 2.0, lo), min(hint * 2.0, hi)
+            if a < b:
+                if self.at(a) >= k:
+                    lo = a
+                    if b < hi and self.at(b) < k:
+                        hi = b
+                else:
+                    hi = a
+        if hi >= S_MAX and self.at(S_MAX) >= k:
+            return math.inf
+        if math.isinf(hi):
+            hi = S_MAX
+        while math.log(hi / lo) > RATE_RTOL:
+            mid = math.sqrt(lo * hi)
+            if self.at(mid) >= k:
+                lo = mid
+            else:
+                hi = mid
+        return math.sqrt(lo * hi)
+
+    def mode_of(self, k: int, s: float):
+        """(eigenvalue, eigenvector) of mode k (1: the fastest) growing at s [1/s]: the
+        eigenpair of 𝒦(s) nearest zero, which crosses zero there; where nothing limits
+        the growth (s = inf), the k-th most negative one of the instantaneous operator."""
+        if math.isfinite(s):
+            self._rate.tangent.s = s
+            a = self._rate.assess(eigen=True)
+            if not a.values:
+                return math.nan, None
+            i = int(np.argmin(np.abs(a.values)))
+            return a.values[i], a.vectors[i]
+        negative = self.instantaneous.assess(all_negative=True).negative()
+        return negative[k - 1] if k <= len(negative) else (math.nan, None)
+
+    def classify(self, vec) -> dict:
+        return self._rate.classify(vec)
+
+    def destroy(self):
+        for an in (self.relaxed, self.instantaneous, self._rate):
+            an.destroy()

@@ -1,0 +1,201 @@
+"""Growth rates from the rate operator 𝒦(s): Hoff's creep buckling, inertia, dashpots, monotonicity.
+
+The strip (case type `compression`, director held, no field) with one Maxwell
+branch μ1 = μ0, τ = 0.01 s, loaded slowly (τ ≪ the ramp), so that the branch is
+relaxed and the compressive force P is carried by the equilibrium branch alone.
+A bending mode growing at rate s meets the branch at its modulus
+μ1 sτ'/(1 + sτ') (τ' = τ/2, the branch stress relaxes at 2/τ), so with the
+relaxed and instantaneous critical shortenings ε_∞ and ε_g (P ∝ ε) Hoff's
+result reads s* = (ε - ε_∞) / (τ' (ε_g - ε)) (docs/stability.md). It holds to
+O(ε) (finite strain): a slender strip (L/h = 40, ε ≈ 0.3 %) keeps that below 1 %.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from lce_core.params import load_case
+from lce_core.solve.solver import LCESolver
+from lce_core.stability.modes import as_function, max_abs
+from lce_core.stability.rate import GrowthAnalysis
+from lce_core.stability.tangent import RateTangent
+
+CASE = "config/cases/euler-strip.yaml"
+TAU = 0.01  # s
+RATE = 1e-3  # 1/s end-shortening rate: the branch lags by RATE·τ', negligible
+
+
+def _strip(slenderness=40, branches=({"mu": 0.7e6, "tau": TAU},), numerics=None, **material):
+    over = {
+        "geometry.aspect_ratio": float(slenderness),
+        "geometry.nx": 2 * slenderness,
+        "geometry.ny": 2,
+        "loading.shortening": 0.01,
+        "loading.strain_rate": RATE,
+        "material.branches": list(branches),
+    }
+    over.update({f"material.{k}": v for k, v in material.items()})
+    over.update({f"numerics.{k}": v for k, v in (numerics or {}).items()})
+    return LCESolver(load_case(CASE, over), comm=MPI.COMM_SELF)
+
+
+def _reach(solver, shortening):
+    while solver.t < shortening / RATE * (1 - 1e-12):
+        assert solver.try_step(min(2e-4 / RATE, shortening / RATE - solver.t)) is not None
+
+
+def _first_rise(solver, base, analysis, lo, hi, tol=1e-9):
+    """The shortening where `analysis` first counts an unstable mode, from the saved `base`."""
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        solver.restore_state(base)
+        assert solver.try_step(mid / RATE - solver.t) is not None
+        lo, hi = (lo, mid) if analysis.assess(eigen=False).unstable_count > 0 else (mid, hi)
+    return 0.5 * (lo + hi)
+
+
+@pytest.fixture(scope="module")
+def hoff():
+    solver = _strip()
+    growth = GrowthAnalysis(solver)
+    _reach(solver, 0.0018)
+    base = solver.save_state()
+    eps_inf = _first_rise(solver, base, growth.relaxed, 0.0018, 0.003)
+    eps_g = _first_rise(solver, base, growth.instantaneous, 0.003, 0.006)
+    return solver, growth, base, eps_inf, eps_g
+
+
+def _hold_at(solver, base, eps):
+    solver.restore_state(base)
+    assert solver.try_step(eps / RATE - solver.t) is not None
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("f", [0.25, 0.5, 0.75])
+def test_the_creep_buckle_grows_at_hoffs_rate_between_the_relaxed_and_instantaneous_loads(hoff, f):
+    solver, growth, base, eps_inf, eps_g = hoff
+    # the glassy branch doubles the bending stiffness: ε_g ≈ (1 + μ1/μ0) ε_∞
+    assert eps_g / eps_inf == pytest.approx(2.0, rel=0.02)
+    eps = eps_inf + f * (eps_g - eps_inf)
+    _hold_at(solver, base, eps)
+    (s,) = growth.growth_rates(1)
+    assert s == pytest.approx((eps - eps_inf) / (0.5 * TAU * (eps_g - eps)), rel=0.02)
+
+
+@pytest.mark.slow
+def test_a_seeded_buckle_grows_in_a_direct_run_at_the_computed_rate(hoff):
+    """The mode of 𝒦(s*) added with amplitude 1e-6 L to the held strip grows in time
+    stepping (backward Euler, Δt = s*/50) with the log-amplitude slope s*."""
+    solver, growth, base, eps_inf, eps_g = hoff
+    eps = 0.5 * (eps_inf + eps_g)
+    _hold_at(solver, base, eps)
+    (s,) = growth.growth_rates(1)
+    _, vec = growth.mode_of(1, s)
+    du = as_function(solver, vec).x.array.copy()
+    lx = solver.setup.lx
+    solver.perturb(du * (1e-6 * lx / max_abs(solver.comm, du[solver.u_map])))
+    held = solver.setup.load_value(solver.t)
+    solver.setup.load_value = lambda t: held  # the end shortening stays where it is
+    points = solver.setup.midline_points()
+    dt, amplitude = 0.02 / s, []
+    for _ in range(200):  # 4 e-folds
+        assert solver.try_step(dt) is not None
+        amplitude.append(np.abs(solver.displacement_at(points)[:, 1]).max())
+    # after the first e-fold (the seed is not yet the pure growing solution)
+    t = dt * np.arange(1, 201)
+    slope = np.polyfit(t[50:], np.log(amplitude[50:]), 1)[0]
+    assert slope == pytest.approx(s, rel=0.05)
+    assert amplitude[-1] < 1e-3 * lx  # still the linear regime
+
+
+@pytest.mark.slow
+def test_inertia_alone_limits_growth_at_the_rate_of_the_negative_eigenvalue():
+    """With no branches and no dashpots, 𝒦(s) = K + s² ρ M: past the Euler load a mode
+    with K v = λ M v (λ < 0) grows at s = sqrt(-λ/ρ), exactly (M: the u mass, θ held)."""
+    # the Newmark mass is in the form only with inertia on
+    solver = _strip(branches=(), density=1e5, numerics={"inertia": True})
+    _reach(solver, 0.003)  # ε_E ≈ 0.00205
+    growth = GrowthAnalysis(solver)
+    assert growth.relaxed.assess(eigen=False).unstable_count == 1
+    (s,) = growth.growth_rates(1)
+    growth.instantaneous.n_eigs = 2
+    lam = min(growth.instantaneous.assess(all_negative=True).values)
+    rho = float(solver.constants.rho.value)
+    assert s == pytest.approx(math.sqrt(-lam / rho), rel=0.015)
+
+
+def _matrix(solver, s):
+    t = RateTangent(solver, s)
+    t.assemble()
+    A = t.A.copy()
+    t.destroy()
+    return A
+
+
+@pytest.mark.slow
+def test_the_dashpots_enter_the_rate_operator_in_proportion_to_s():
+    """𝒦(s) - 𝒦(∞) = s (η0 K_KV) with no branches and no inertia: twice the rate, twice
+    the damping, and not nothing."""
+    solver = _strip(branches=(), eta0=1e4)
+    _reach(solver, 0.001)
+    K = _matrix(solver, math.inf)
+    d1, d2 = _matrix(solver, 1.0), _matrix(solver, 2.0)
+    d1.axpy(-1.0, K)
+    d2.axpy(-1.0, K)
+    assert d1.norm() > 1e-6 * K.norm()
+    d2.axpy(-2.0, d1)
+    assert d2.norm() <= 1e-10 * d1.norm()
+
+
+@pytest.mark.slow
+def test_the_unstable_count_falls_with_s_and_equals_the_negative_eigenvalues(hoff):
+    solver, growth, base, eps_inf, eps_g = hoff
+    _hold_at(solver, base, eps_g * 1.3)  # past both: one mode grows at any rate, a second in between
+    counts, lowest = [], []
+    for s in np.logspace(-2, 6, 9):
+        n = growth.at(s)
+        growth._rate.tangent.s = s
+        a = growth._rate.assess(eigen=True, all_negative=True)
+        assert n == a.unstable_count == len(a.negative())
+        counts.append(n)
+        lowest.append(a.values[0])
+    assert all(a >= b for a, b in zip(counts, counts[1:]))
+    # sym 𝒦(s) stiffens with s: its lowest eigenvalue rises
+    assert all(b >= a - 1e-12 for a, b in zip(lowest, lowest[1:]))
+    assert counts[0] > counts[-1]
+
+
+@pytest.mark.slow
+def test_a_run_records_onset_before_the_step_resolution_crossing_before_the_instantaneous_one(tmp_path):
+    """The relaxed operator is the softest and the instantaneous one the stiffest, so along
+    the ramp the onset comes first, the step tangent's crossing next, the instantaneous
+    point last; the history carries the counts and rates with their units."""
+    from lce_core.analysis.aggregate import load_history, run_thresholds
+    from lce_core.run.runner import EXIT_OK, run_case
+
+    over = {
+        "geometry.aspect_ratio": 40.0,
+        "geometry.nx": 80,
+        "geometry.ny": 2,
+        "loading.shortening": 0.005,
+        "loading.steps": 25,
+        "loading.strain_rate": RATE,
+        "material.branches": [{"mu": 0.7e6, "tau": TAU}],
+        "numerics.growth_rates": True,
+    }
+    code, status = run_case(load_case(CASE, over), tmp_path, write_fields=False)
+    assert code == EXIT_OK, status
+    ds = load_history(tmp_path / "history.nc")
+    row = run_thresholds(ds)
+    # stretches: the later point has the smaller stretch
+    assert row["onset_stretch"] > row["step_resolution_stretch"] > row["instantaneous_stretch"]
+    assert row["onset_mode"] == row["instantaneous_mode"] == 1
+    assert ds["growth_rates"].attrs["units"] == "1/s"
+    relaxed, inst = ds["relaxed_unstable_count"].values, ds["instantaneous_unstable_count"].values
+    assert np.all(relaxed >= inst) and relaxed[-1] >= 1
+    rates = ds["growth_rates"].values[:, 0]
+    grows = np.isfinite(rates)
+    assert np.array_equal(grows | np.isinf(rates), relaxed > 0)
+    assert np.all(np.diff(rates[grows & (inst == 0)]) > 0)  # faster as the load rises
