@@ -62,6 +62,7 @@ class StabilityMonitor:
         # each unstable mode's rate and mode number, the onset and instantaneous points
         self.growth = GrowthAnalysis(solver, numerics["stability_eigenvalues"]) if numerics["growth_rates"] else None
         self.onset = self.instantaneous = None  # CriticalPoint of each count's first rise
+        self.growth_folds = {}  # "onset"/"instantaneous" → load of the first rise to director folds alone
         self._growth = self._assess_growth(None)
         self._last = self._assess()
         self.log(
@@ -149,7 +150,9 @@ class StabilityMonitor:
     # ------------------------------------------------------------ growth
     def _assess_growth(self, last):
         """(relaxed count, instantaneous count, growth rates, their mode numbers) of the
-        committed state; rates only where the relaxed count says a mode grows."""
+        committed state. Rates only from the onset on: before it the relaxed count holds
+        director folds alone (with relaxed branches the semi-soft director turns at a
+        fraction of the fast-ramp voltage), whose slow growth no ramp resolves."""
         if self.growth is None:
             return None
         g = self.growth
@@ -158,7 +161,7 @@ class StabilityMonitor:
         instantaneous = g.instantaneous.assess(eigen=False).unstable_count
         rates = np.full(MAX_MODES, np.nan)
         modes = np.full(MAX_MODES, -2, dtype=np.int64)
-        if relaxed > 0:
+        if relaxed > 0 and self.onset is not None:
             found = g.growth_rates(relaxed, None if last is None else last[2])
             rates[: found.size] = found
             for k, sk in enumerate(found):
@@ -169,27 +172,45 @@ class StabilityMonitor:
         self.time += time.perf_counter() - t0
         return relaxed, instantaneous, rates, modes
 
+    def _deforms(self, analysis) -> bool:
+        """Whether an unstable mode of `analysis` at the solver's state deforms the body
+        (is not a director fold)."""
+        return any(
+            analysis.classify(v)["instability"] != "director-fold"
+            for _, v in analysis.assess(all_negative=True).negative()
+        )
+
     def _after_step_growth(self):
-        """Growth record of the new state; the first rise of the relaxed count (onset) and of
-        the instantaneous count, bisected in load."""
+        """Growth record of the new state; the onset (the relaxed count's first rise to a
+        mode that deforms the body) and the instantaneous count's first rise, bisected in
+        load. Rises to director folds alone are listed at their step (`*_fold_load`)."""
         last, self._growth = self._growth, self._assess_growth(self._growth)
         if self._before is None:
             return
         after = self.solver.save_state()
         located = False
         for name, k, an in (("onset", 0, self.growth.relaxed), ("instantaneous", 1, self.growth.instantaneous)):
-            if getattr(self, name) is None and self._growth[k] > last[k]:
-                t0 = time.perf_counter()
-                cp, _ = locate_critical(self.solver, an, self._before, after, last[k], self.rtol, self.log)
-                self.bisection_time += time.perf_counter() - t0
-                setattr(self, name, cp)
-                located = True
-                self.log(
-                    f"  growth: {name} at {self._load_label(cp.load)} (bracket {self._load_label(cp.bracket[0])}"
-                    f" - {self._load_label(cp.bracket[1])}): {cp.instability}, mode {cp.mode}"
-                )
+            if getattr(self, name) is not None or self._growth[k] <= last[k]:
+                continue
+            if not self._deforms(an):
+                self.growth_folds.setdefault(name, self.solver.setup.load_value(self.solver.t))
+                continue
+            t0 = time.perf_counter()
+            cp, _ = locate_critical(self.solver, an, self._before, after, last[k], self.rtol, self.log)
+            self.bisection_time += time.perf_counter() - t0
+            located = True
+            if cp.instability == "director-fold":  # the new mode is a fold: keep looking
+                self.growth_folds.setdefault(name, cp.load)
+                continue
+            setattr(self, name, cp)
+            self.log(
+                f"  growth: {name} at {self._load_label(cp.load)} (bracket {self._load_label(cp.bracket[0])}"
+                f" - {self._load_label(cp.bracket[1])}): {cp.instability}, mode {cp.mode}"
+            )
         if located:
             self.solver.restore_state(after)
+            if self.onset is not None and np.all(np.isnan(self._growth[2])):
+                self._growth = self._assess_growth(None)  # the onset's state: rates from here on
 
     def _repeated_fold(self, a: Assessment) -> bool:
         """A rise of the count after the first director fold is listed at its step without
@@ -398,6 +419,8 @@ class StabilityMonitor:
                 out[f"{name}_load_units"] = unit
                 out[f"{name}_mode"] = 0 if e is None or e.instability != "buckling" else e.mode
                 out[f"{name}_instability"] = "none" if e is None else e.instability
+                out[f"{name}_fold_load"] = self._si(self.growth_folds[name]) if name in self.growth_folds else np.nan
+                out[f"{name}_fold_load_units"] = unit
         cp = self.critical
         if self.growth is not None:
             # beside onset and instantaneous, the step tangent's crossing named for what it is:
@@ -447,6 +470,7 @@ class StabilityMonitor:
             "growth": self._growth,
             "onset": None if self.onset is None else self._point_state(self.onset),
             "instantaneous": None if self.instantaneous is None else self._point_state(self.instantaneous),
+            "growth_folds": dict(self.growth_folds),
         }
 
     @staticmethod
@@ -470,6 +494,7 @@ class StabilityMonitor:
         self.analysis.negative_modes = None if modes is None else [vec(a) for a in modes]
         self.analysis.negative_count = state.get("negative_count", -1)
         self._growth = state.get("growth")
+        self.growth_folds = dict(state.get("growth_folds", {}))
         for name in ("onset", "instantaneous"):
             e = state.get(name)
             setattr(self, name, None if e is None else CriticalPoint(**e))

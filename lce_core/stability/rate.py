@@ -31,7 +31,7 @@ from lce_core.stability.tangent import RateTangent
 RELAXED_FACTOR = 1e-4  # s τ_max of the relaxed limit: a branch keeps ~RELAXED_FACTOR/2 of its modulus
 S_MAX = 1e12  # 1/s: a growth rate beyond this is reported as inf (nothing limits it)
 RATE_RTOL = 1e-2  # relative tolerance of a growth rate
-MAX_MODES = 4  # growth rates computed per state (the fastest ones)
+MAX_MODES = 2  # growth rates computed per state (the fastest ones): each costs a bisection
 
 
 def relaxed_rate(branches) -> float:
