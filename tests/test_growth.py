@@ -199,3 +199,26 @@ def test_a_run_records_onset_before_the_step_resolution_crossing_before_the_inst
     grows = np.isfinite(rates)
     assert np.array_equal(grows | np.isinf(rates), relaxed > 0)
     assert np.all(np.diff(rates[grows & (inst == 0)]) > 0)  # faster as the load rises
+
+
+def test_folds_listed_without_bisection_leave_the_bisection_budget_for_a_later_buckle():
+    """Eight director folds listed at their steps (no eigenvector, not bisected) must not
+    stop the monitor from keeping the state a later buckling's bisection starts from."""
+    from lce_core.stability.locate import CriticalPoint
+    from lce_core.stability.monitor import StabilityMonitor
+
+    class Solver:
+        def save_state(self):
+            return {"t": 1.0}
+
+    fold = dict(bracket=(0.0, 1.0), eigenvalue=-1.0, instability="director-fold", mode=0, parity=math.nan)
+    fold.update(location=(0.0, 0.0), director_share=1.0, local_share=0.0, mode_coefficients=np.zeros(4))
+    m = object.__new__(StabilityMonitor)
+    m.solver, m.stop_at, m.growth, m._before = Solver(), "never", None, None
+    m.events = [CriticalPoint(load=float(i), vector=None, **fold) for i in range(StabilityMonitor.MAX_EVENTS)]
+    m.before_step()
+    assert m._before is not None
+    m.events = [CriticalPoint(load=float(i), vector=object(), **fold) for i in range(StabilityMonitor.MAX_EVENTS)]
+    m._before = None
+    m.before_step()
+    assert m._before is None  # eight bisections: the budget is spent

@@ -107,11 +107,14 @@ class StabilityMonitor:
         return f"{a.unstable_count} unstable mode(s){eig}"
 
     def before_step(self):
-        """Keep the last accepted state (a bisection starts there); past MAX_EVENTS only
-        while the event `numerics.stop_at` asks for has not been located."""
+        """Keep the last accepted state (a bisection starts there); past MAX_EVENTS bisected
+        events only while an event still awaited (`numerics.stop_at`, the growth analysis'
+        onset and instantaneous points) has not been located."""
         awaiting = self.stop_at != "never" and self.stop_event is None
         awaiting |= self.growth is not None and (self.onset is None or self.instantaneous is None)
-        if len(self.events) < self.MAX_EVENTS or awaiting:
+        # folds listed at their step were not bisected: they do not use up the budget
+        bisected = sum(e.vector is not None for e in self.events)
+        if bisected < self.MAX_EVENTS or awaiting:
             self._before = self.solver.save_state()
 
     def after_step(self):
