@@ -45,7 +45,9 @@ sweeps:
     set: {numerics.stability: inertia}
     grid: {loading.rate: [10.0, 1.0, 0.1, 0.01]}
   fig16_rate:
+    # with growth rates of the two fastest modes (docs/stability.md, the rate operator)
     case: config/cases/buckling-mode2.yaml
+    set: {numerics.growth_rates: true}
     grid: {loading.rate: [10.0, 1.0, 0.1, 0.01]}
   mode_map:
     # electrode placement and mode selection: ramp rate × y_e × Lx/Ly (140 × 10 mesh).
@@ -68,6 +70,7 @@ figures:
   fig15_buckling_rate: {kind: voltage_response, sweeps: [fig15_rate], title: "Fig 15"}
   fig16_buckling_rate: {kind: voltage_response, sweeps: [fig16_rate], title: "Fig 16"}
   fig16_eigenvalues: {kind: eigenvalue_paths, sweeps: [fig16_rate], title: "Fig 16 case: lowest eigenvalues"}
+  fig16_growth: {kind: growth_rates, sweeps: [fig16_rate], title: "Fig 16 case: growth rates of the fastest modes"}
   mode_map: {kind: mode_map, sweeps: [mode_map], title: "Critical mode from the tangent"}
 
 snapshots:

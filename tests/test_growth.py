@@ -199,6 +199,14 @@ def test_a_run_records_onset_before_the_step_resolution_crossing_before_the_inst
     grows = np.isfinite(rates)
     assert np.array_equal(grows | np.isinf(rates), relaxed > 0)
     assert np.all(np.diff(rates[grows & (inst == 0)]) > 0)  # faster as the load rises
+    # the sweep dataset carries the rates, and the figure kind draws them
+    from lce_core.analysis.aggregate import aggregate
+    from lce_core.figures.kinds import growth_rates
+
+    data, _ = aggregate("strip", [{"id": "base", "params": {}}], [tmp_path / "history.nc"])
+    assert np.array_equal(data["raw_growth_rates"].values[0, : rates.size, 0], rates, equal_nan=True)
+    written = growth_rates({"strip": data}, tmp_path / "growth")
+    assert all(p.exists() and p.stat().st_size > 0 for p in written)
 
 
 def test_folds_listed_without_bisection_leave_the_bisection_budget_for_a_later_buckle():

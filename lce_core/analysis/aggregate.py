@@ -117,16 +117,23 @@ def aggregate(sweep: str, runs: list[dict], paths: list, n_points: int = 121):
         rows.append(row)
     table = pd.DataFrame(rows)
     _thresholds_as_data(ds, table, runs, axes, axis_values, load)
-    neig = max((h.sizes.get("eig", 0) for h in hist), default=0)
-    if neig:
-        raw = np.full((len(runs), nmax, neig), np.nan)
+    # per-step spectra of the stability analysis, padded to the longest run and the most columns
+    for name, dim in (
+        ("stability_eigenvalues", "eig"),
+        ("growth_rates", "growth_mode"),
+        ("growth_modes", "growth_mode"),
+    ):
+        have = [h for h in hist if name in h]
+        if not have:
+            continue
+        ncol = max(h.sizes[dim] for h in have)
+        raw = np.full((len(runs), nmax, ncol), np.nan)
         for i, h in enumerate(hist):
-            if "stability_eigenvalues" in h:
-                raw[i, : h.sizes["time"], : h.sizes["eig"]] = h["stability_eigenvalues"].values
-        ref = next(h for h in hist if "stability_eigenvalues" in h)
-        attrs = dict(ref["stability_eigenvalues"].attrs)
+            if name in h:
+                raw[i, : h.sizes["time"], : h.sizes[dim]] = h[name].values
+        attrs = dict(have[0][name].attrs)
         attrs["long_name"] = "raw history: " + attrs.get("long_name", "")
-        ds["raw_stability_eigenvalues"] = (("run", "step", "eig"), raw, attrs)
+        ds[f"raw_{name}"] = (("run", "step", dim), raw, attrs)
     ds.attrs = {
         "sweep": sweep,
         "title": f"sweep {sweep}",

@@ -185,6 +185,42 @@ def eigenvalue_paths(datasets: dict, out, title=""):
     return write_figure(fig, out, formats=FORMATS, title=title, title_size=10)
 
 
+def growth_rates(datasets: dict, out, title=""):
+    """Growth rates of the fastest-growing modes against the load, a panel per run, with the
+    onset, step-resolution and instantaneous points (numerics.growth_rates; docs/stability.md)."""
+    sns.set_theme(style="whitegrid", context="paper")
+    panels = [(name, ds, i) for name, ds in datasets.items() for i in range(ds.sizes["run"])]
+    fig, axes = new_figure(1, len(panels), figsize=(3.6 * len(panels), 3.2), squeeze=False, sharey=True)
+    for ax, (name, ds, i) in zip(axes[0], panels):
+        electric = "raw_phi" in ds
+        x = ds["raw_phi"].values[i] / 1e3 if electric else ds["raw_stretch"].values[i]
+        unit = "kV" if electric else "stretch"
+        rates = ds["raw_growth_rates"].values[i]
+        modes = ds["raw_growth_modes"].values[i] if "raw_growth_modes" in ds else np.full(rates.shape, np.nan)
+        for k in range(rates.shape[1]):
+            finite = np.isfinite(rates[:, k])
+            ax.plot(x[finite], rates[finite, k], lw=1.0, color=f"C{k}", label=f"fastest {k + 1}")
+            for m in np.unique(modes[finite, k][np.isfinite(modes[finite, k])]):
+                at = finite & (modes[:, k] == m)
+                ax.plot(x[at], rates[at, k], ls="none", marker=MODE_MARKERS.get(int(m), "x"), ms=3, color=f"C{k}")
+        axes_names = json.loads(ds.attrs["axes"])
+        cell = {a: ds[f"run_{a}"].values[i] for a in axes_names}
+        for point, style in (("onset", ":"), ("step_resolution", "--"), ("instantaneous", "-.")):
+            var = f"{point}_kV" if electric else f"{point}_stretch"
+            if var in ds and np.isfinite(v := float(ds[var].sel(cell))):
+                ax.axvline(v, color="k", ls=style, lw=0.8, label=point.replace("_", " "))
+        ax.set_yscale("log")
+        ax.set_xlabel(r"$\phi$ [kV]" if electric else r"stretch $\lambda$")
+        ax.set_title(f"{name}\n{ds['run'].values[i].replace('__', ', ')} ({unit})", fontsize=8)
+    axes[0, 0].set_ylabel(r"growth rate $s_k$ [1/s]")
+    axes[0, -1].legend(fontsize=6)
+    return write_figure(fig, out, formats=FORMATS, title=title, title_size=10)
+
+
+# marker of a growing mode by its label (clamped-clamped mode number; 0 localised, -1 director)
+MODE_MARKERS = {1: "o", 2: "s", 3: "^", 4: "D", 0: "*", -1: "."}
+
+
 def stress_stretch(ds: xr.Dataset, out, title=""):
     """Uniaxial engineering stress [MPa] against stretch: panel per θ0, colour by rate."""
     sns.set_theme(style="whitegrid", context="paper")
@@ -274,9 +310,12 @@ def paper_figure(spec: dict, datasets, out, log=None) -> list[Path]:
         paths = eigenvalue_paths(data, out, title=title)
     elif kind == "stress_stretch":
         paths = stress_stretch(first, out, title=title)
+    elif kind == "growth_rates":
+        paths = growth_rates(data, out, title=title)
     else:
         raise ValueError(
-            f"figure kind {kind!r} is not one of voltage_response, mode_map, eigenvalue_paths, stress_stretch"
+            f"figure kind {kind!r} is not one of voltage_response, mode_map, eigenvalue_paths, growth_rates, "
+            "stress_stretch"
         )
     if log:
         Path(log).write_text(f"{kind} from {', '.join(data)} → {', '.join(map(str, paths))}\n")
