@@ -22,7 +22,7 @@ import time
 
 import numpy as np
 
-from lce_core.stability.analysis import Assessment, StabilityAnalysis
+from lce_core.stability.analysis import MAX_NEGATIVE_PAIRS, Assessment, StabilityAnalysis
 from lce_core.stability.locate import CriticalPoint, locate_critical
 from lce_core.stability.modes import as_function, max_abs
 from lce_core.stability.rate import MAX_MODES, GrowthAnalysis
@@ -63,6 +63,7 @@ class StabilityMonitor:
         self.growth = GrowthAnalysis(solver, numerics["stability_eigenvalues"]) if numerics["growth_rates"] else None
         self.onset = self.instantaneous = None  # CriticalPoint of each count's first rise
         self.growth_folds = {}  # "onset"/"instantaneous" → load of the first rise to director folds alone
+        self.growth_unresolved = {}  # name → unstable director modes when the search for the point ended
         self._growth = self._assess_growth(None)
         self._last = self._assess()
         self.log(
@@ -153,9 +154,10 @@ class StabilityMonitor:
     # ------------------------------------------------------------ growth
     def _assess_growth(self, last):
         """(relaxed count, instantaneous count, growth rates, their mode numbers) of the
-        committed state. Rates only from the onset on: before it the relaxed count holds
-        director folds alone (with relaxed branches the semi-soft director turns at a
-        fraction of the fast-ramp voltage), whose slow growth no ramp resolves."""
+        committed state. Rates only from the first located instability that deforms the
+        body on (onset, instantaneous or step-resolution point): with relaxed branches the
+        semi-soft director folds at a fraction of the fast-ramp voltage, node after node,
+        and before a deforming mode appears the fastest modes are those folds."""
         if self.growth is None:
             return None
         g = self.growth
@@ -164,7 +166,10 @@ class StabilityMonitor:
         instantaneous = g.instantaneous.assess(eigen=False).unstable_count
         rates = np.full(MAX_MODES, np.nan)
         modes = np.full(MAX_MODES, -2, dtype=np.int64)
-        if relaxed > 0 and self.onset is not None:
+        # rates from the first located instability that deforms the body on: before it the
+        # fastest modes of the relaxed operator are director modes
+        deforming = self.onset is not None or self.instantaneous is not None or self.critical is not None
+        if relaxed > 0 and deforming:
             found = g.growth_rates(relaxed, None if last is None else last[2])
             rates[: found.size] = found
             for k, sk in enumerate(found):
@@ -193,10 +198,14 @@ class StabilityMonitor:
         after = self.solver.save_state()
         located = False
         for name, k, an in (("onset", 0, self.growth.relaxed), ("instantaneous", 1, self.growth.instantaneous)):
-            if getattr(self, name) is not None or self._growth[k] <= last[k]:
+            if getattr(self, name) is not None or name in self.growth_unresolved or self._growth[k] <= last[k]:
                 continue
             if not self._deforms(an):
                 self.growth_folds.setdefault(name, self.solver.setup.load_value(self.solver.t))
+                if self._growth[k] > MAX_NEGATIVE_PAIRS:
+                    # more unstable director modes than an eigen solve returns: a deforming mode
+                    # among them can no longer be told by its shape, so the point is not sought
+                    self.growth_unresolved[name] = int(self._growth[k])
                 continue
             t0 = time.perf_counter()
             cp, _ = locate_critical(self.solver, an, self._before, after, last[k], self.rtol, self.log)
@@ -212,8 +221,8 @@ class StabilityMonitor:
             )
         if located:
             self.solver.restore_state(after)
-            if self.onset is not None and np.all(np.isnan(self._growth[2])):
-                self._growth = self._assess_growth(None)  # the onset's state: rates from here on
+            if np.all(np.isnan(self._growth[2])):
+                self._growth = self._assess_growth(None)  # the located point's state: rates from here on
 
     def _repeated_fold(self, a: Assessment) -> bool:
         """A rise of the count after the first director fold is listed at its step without
@@ -424,6 +433,11 @@ class StabilityMonitor:
                 out[f"{name}_instability"] = "none" if e is None else e.instability
                 out[f"{name}_fold_load"] = self._si(self.growth_folds[name]) if name in self.growth_folds else np.nan
                 out[f"{name}_fold_load_units"] = unit
+                if name in self.growth_unresolved:
+                    out[f"{name}_note"] = (
+                        f"not resolved: {self.growth_unresolved[name]} director modes unstable before any mode that "
+                        "deforms the body"
+                    )
         cp = self.critical
         if self.growth is not None:
             # beside onset and instantaneous, the step tangent's crossing named for what it is:
@@ -474,6 +488,7 @@ class StabilityMonitor:
             "onset": None if self.onset is None else self._point_state(self.onset),
             "instantaneous": None if self.instantaneous is None else self._point_state(self.instantaneous),
             "growth_folds": dict(self.growth_folds),
+            "growth_unresolved": dict(self.growth_unresolved),
         }
 
     @staticmethod
@@ -498,6 +513,7 @@ class StabilityMonitor:
         self.analysis.negative_count = state.get("negative_count", -1)
         self._growth = state.get("growth")
         self.growth_folds = dict(state.get("growth_folds", {}))
+        self.growth_unresolved = dict(state.get("growth_unresolved", {}))
         for name in ("onset", "instantaneous"):
             e = state.get(name)
             setattr(self, name, None if e is None else CriticalPoint(**e))
