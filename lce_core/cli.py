@@ -34,7 +34,7 @@ def cmd_run(args):
     from mpi4py import MPI
 
     from lce_core.params.case import ParameterError, load_case
-    from lce_core.run.runner import EXIT_BAD_INPUT, run_case
+    from lce_core.run.runner import EXIT_BAD_INPUT, EXIT_SIGINT, EXIT_SIGTERM, run_case
 
     try:
         case = load_case(args.case, _parse_set(args.set))
@@ -44,8 +44,11 @@ def cmd_run(args):
         return EXIT_BAD_INPUT
     fields = False if args.no_fields else None
     code, _ = run_case(case, args.out, write_fields=fields, resume=args.resume)
-    if args.record_only and code != EXIT_BAD_INPUT and (Path(args.out) / "history.nc").exists():
-        return 0  # a diverged or failed run is data; its status is in history.nc
+    # a diverged or failed run is data (its status is in history.nc); an interrupted one is
+    # not finished: its exit code makes the workflow resume it from its checkpoint
+    unfinished = (EXIT_BAD_INPUT, EXIT_SIGINT, EXIT_SIGTERM)
+    if args.record_only and code not in unfinished and (Path(args.out) / "history.nc").exists():
+        return 0
     return code
 
 

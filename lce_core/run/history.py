@@ -116,9 +116,12 @@ def history_dataset(
     return ds
 
 
-def write_history(path: Path, ds: xr.Dataset):
-    """Write atomically: a killed run never leaves a truncated history.nc."""
+def write_history(path: Path, ds: xr.Dataset, part: str = ".nc.part"):
+    """Write atomically: a killed run never leaves a truncated history.nc.
+
+    `part`: the suffix of the file written first, so that two writers (rank 0
+    and a rank that failed alone, `Run.abort_alone`) never share one."""
     path = Path(path)
-    tmp = path.with_suffix(".nc.part")
+    tmp = path.with_suffix(part)
     ds.to_netcdf(tmp, engine="h5netcdf")
     tmp.replace(path)

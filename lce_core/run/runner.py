@@ -5,11 +5,15 @@ cannot continue ends cleanly: the history so far is written with status
 `diverged at φ = ...` (or `collapsed`, `failed`) and the exit code says so.
 A run asked to stop at an instability (`numerics.stop_at`) ends with status
 `unstable at φ = ...` naming it, exit code 0. These ends are `Outcome`
-values; an exception is an error of the run, recorded as `failed`.
+values; an exception is an error of the run, recorded as `failed`, and a
+stop signal (SIGINT, SIGTERM) ends it after the step in progress as
+`interrupted`; both keep the checkpoint for `--resume`. On more than one
+rank, the ranks end together (`lce_core.run.together`).
 """
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 import traceback
@@ -23,11 +27,13 @@ from lce_core.run import checkpoint
 from lce_core.run.fields import FieldWriter
 from lce_core.run.history import history_dataset, write_history
 from lce_core.run.log import RunLog, setup_console
+from lce_core.run.together import FAILED, GO, INTERRUPTED, SIGNALLED, Agreement, Alone, Report, StopSignals, exit_code
 from lce_core.solve.solver import LCESolver
 from lce_core.solve.stepping import StepController, StepFloor
 from lce_core.stability import StabilityMonitor, fill_mode_functions, mode_functions
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_COLLAPSED = 0, 1, 2, 3, 4
+EXIT_SIGINT, EXIT_SIGTERM = exit_code("SIGINT"), exit_code("SIGTERM")  # interrupted: 128 + the signal
 
 
 @dataclass(frozen=True)
@@ -35,8 +41,8 @@ class Outcome:
     """How a run ends: the status its history records and the exit code of `lce run`.
 
     `resumable`: the checkpoint stays for `--resume`; a failure keeps it (e.g. out
-    of memory: the run can continue once the cause is fixed), every other end
-    removes it, as there is nothing left to resume.
+    of memory: the run can continue once the cause is fixed), and so does an
+    interruption; every other end removes it, as there is nothing left to resume.
     """
 
     status: str
@@ -45,6 +51,15 @@ class Outcome:
 
 
 COMPLETED = Outcome("completed")
+
+
+class _End(Exception):
+    """The run ends with `outcome`, raised on every rank at the same agreement point;
+    `checkpoint`: the state is a step's end, to be checkpointed first (a stop signal)."""
+
+    def __init__(self, outcome: Outcome, checkpoint: bool = False):
+        super().__init__(outcome.status)
+        self.outcome, self.checkpoint = outcome, checkpoint
 
 
 def run_case(
@@ -60,9 +75,13 @@ def run_case(
 
 
 class Run:
-    """One run of a case, in phases: `set_up`, `resume` (or the record of the
-    initial state), `step` until an `Outcome`, each step's `record` and `save`,
-    and `finish`."""
+    """One run of a case, in phases: `set_up`, `start` (the fields, the stability
+    monitor, and `resume` or the record of the initial state), `step` until an
+    `Outcome`, each step's `record` and `save`, and `finish`.
+
+    Each phase runs through `together`, which ends the run on every rank when
+    one of them raised or received a stop signal (`lce_core.run.together`).
+    """
 
     def __init__(self, case, out_dir, comm=MPI.COMM_WORLD, write_fields=None, flush_every=20, resume=False):
         self.case = case
@@ -74,34 +93,128 @@ class Run:
         self.steps = 0  # accepted load steps
         self.records = []
         self.saved = None  # this rank's checkpoint payload when resuming
+        self.checkpoint_step = None  # the step of the last checkpoint written or resumed from
+        self.settled = True  # the state is that of an accepted step (not one in progress)
+        self.solver = None
         self.fields = None
         self.mode = None  # the critical eigenvector's functions written with the fields
         self.stability = None
+        self.variables, self.profiles = {}, {}
 
     def execute(self) -> Outcome:
         """All phases; the outcome of the run."""
-        refused = self.set_up()
-        if refused is not None:
-            return refused
-        outcome = COMPLETED
-        try:
-            self.start_monitor()
-            if self.saved:
-                self.resume()
-            else:
-                self.records.append(_history_row(self.solver, 0, 0, 0.0, self.wall0, self.stability))
-            outcome = self.loop()
-        except Exception as exc:  # noqa: BLE001 - any failure is recorded, history kept
-            outcome = self.failed(exc)
-        finally:
-            self.finish(outcome)
+        with StopSignals() as self.signals:
+            self.agreement = Agreement(self.comm)
+            try:
+                outcome = self.set_up()
+                if outcome is None:
+                    outcome = self.finish(self.go())
+            finally:
+                self.agreement.free()
         return outcome
+
+    def go(self) -> Outcome:
+        """From the start to the outcome that ends the steps."""
+        try:
+            self.together(self.start)
+            return self.loop()
+        except _End as end:
+            if end.checkpoint and self.checkpoint_step != self.steps:
+                try:
+                    self.together(self.save_checkpoint)
+                except _End as failed:  # the one before stays
+                    self.log(f"no checkpoint of step {self.steps}: {failed.outcome.status}")
+            return end.outcome
+        except (Exception, KeyboardInterrupt) as exc:  # noqa: BLE001 - raised outside the agreement points
+            report = self.report_of(exc)
+            if self.comm.size > 1:
+                self.abort_alone(report)  # the other ranks are anywhere: no way to end together
+            outcome = self.ended([report])[0]
+            return outcome
+
+    # ending together
+
+    def report_of(self, exc: BaseException) -> Report:
+        """This rank's report of an exception that it is handling."""
+        if isinstance(exc, KeyboardInterrupt):
+            return Report(self.comm.rank, INTERRUPTED, self.signals.name or "SIGINT", traceback.format_exc())
+        return Report(self.comm.rank, FAILED, f"{type(exc).__name__}: {exc}", traceback.format_exc())
+
+    def together(self, action, *args, boundary=False):
+        """`action(*args)` on this rank, then an agreement point: `_End` on every rank when
+        it raised on any of them; at a step's `boundary` also when a stop signal came.
+        The value of `action` otherwise."""
+        report, result = Report(self.comm.rank, GO), None
+        try:
+            result = action(*args)
+        except (Exception, KeyboardInterrupt) as exc:  # noqa: BLE001 - every rank has to learn of it
+            report = self.report_of(exc)
+        else:
+            if boundary and self.signals.name:
+                report = Report(self.comm.rank, SIGNALLED, self.signals.name)
+        try:
+            reports = self.agreement(report)
+        except Alone:
+            self.abort_alone(report)
+        if reports is not None:
+            raise _End(*self.ended(reports))
+        return result
+
+    def ended(self, reports: list[Report], log=True) -> tuple[Outcome, bool]:
+        """The outcome the ranks' reports at an agreement point give (the worst kind, from its
+        lowest rank), logged; and whether the state is to be checkpointed first."""
+        worst = max(r.kind for r in reports)
+        ranks = [r.rank for r in reports if r.kind == worst]
+        first = next(r for r in reports if r.rank == ranks[0])
+        if worst == FAILED:
+            status = f"failed: {first.text}"
+            if len(ranks) < self.comm.size:  # on some ranks only: which
+                status += f" (rank{'s' if len(ranks) > 1 else ''} {', '.join(map(str, ranks))} of {self.comm.size})"
+            outcome = Outcome(status, EXIT_FAILED, resumable=True)
+        else:
+            outcome = Outcome(f"interrupted {self.where()} ({first.text})", exit_code(first.text), resumable=True)
+        if log:
+            self.log(f"run ended: {outcome.status}")
+            if first.traceback:
+                self.log.file_only(first.traceback)  # the cause, for run.log
+        return outcome, worst == SIGNALLED
+
+    def where(self) -> str:
+        """`at φ = … V, step N`: the last step recorded."""
+        if self.solver is None or not self.records:
+            return "before the first step"
+        load = self.solver.setup.load_value(self.records[-1]["time"])
+        return f"at {_load_label(self.solver, load)}, step {len(self.records) - 1}"
+
+    def abort_alone(self, report: Report):
+        """This rank raised where the others cannot follow it (they wait in a collective
+        operation it left, `lce_core.run.together`): it writes the history with its
+        status and ends the run on every rank with MPI_Abort."""
+        outcome, _ = self.ended([report], log=False)
+        status = (
+            f"{outcome.status}; the other ranks could not be reached (waiting in a collective operation): run aborted"
+        )
+        rank = self.comm.rank
+        print(f"rank {rank}: {status}\n{report.traceback}", file=sys.stderr, flush=True)
+        self.log(f"run ended: {status}")  # rank 0's console and run.log, if it is rank 0
+        self.log.file_only(report.traceback)
+        try:
+            # every rank holds the records; its own .part file, should rank 0 be writing too
+            write_history(self.out / "history.nc", self.dataset(status), part=f".nc.rank{rank}.part")
+            print(f"rank {rank}: history in {self.out / 'history.nc'}", file=sys.stderr, flush=True)
+        except Exception as exc:  # noqa: BLE001 - aborting in any case
+            print(f"rank {rank}: history not written: {type(exc).__name__}: {exc}", file=sys.stderr, flush=True)
+        self.log.close()
+        self.comm.Abort(outcome.code)
+        # MPICH's MPI_Abort returns once the process manager has been told; nothing more
+        # may run here (a second history, written by the code after the agreement point)
+        os._exit(outcome.code)
 
     # set-up
 
     def set_up(self) -> Outcome | None:
-        """Log, solver, checkpoint, field writers and step controller; the outcome of a
-        run that cannot start (its history or checkpoint written as it requires), else None."""
+        """Log, solver, checkpoint and step controller; the outcome of a run that cannot
+        start (its history or checkpoint written as it requires), else None."""
         case, comm, out = self.case, self.comm, self.out
         if comm.rank == 0:
             out.mkdir(parents=True, exist_ok=True)
@@ -111,14 +224,13 @@ class Run:
         self.wall0 = time.perf_counter()
         self.log(f"case {case.case} ({case.preset}) from {case.source or '<dict>'} on {comm.size} rank(s)")
         try:
-            self.solver = solver = LCESolver(case, comm=comm, log=self.log)
-        except Exception as exc:  # noqa: BLE001 - a run that cannot start is recorded too
-            status = f"failed: {type(exc).__name__}: {exc}"
-            self.log(f"run ended before the first step: {status}")
+            self.solver = solver = self.together(lambda: LCESolver(case, comm=comm, log=self.log))
+        except _End as end:  # a run that cannot start is recorded too
+            outcome = Outcome(end.outcome.status, end.outcome.code)
             if comm.rank == 0:
-                write_history(out / "history.nc", history_dataset([], case, status))
+                write_history(out / "history.nc", history_dataset([], case, outcome.status))
             self.log.close()
-            return Outcome(status, EXIT_FAILED)
+            return outcome
         self.log(
             f"setup {solver.setup_time:.1f} s (forms compiled/loaded in {solver.compile_time:.1f} s), "
             f"{solver.dofs} dofs, {solver.viscous.nb} Maxwell branches"
@@ -130,8 +242,6 @@ class Run:
             self.log.close()
             return Outcome(f"cannot resume: {exc}", EXIT_BAD_INPUT)
         num = case.numerics
-        if self.write_fields:
-            self.open_fields()
         self.dt_nom = dt_nom = case.duration / case.loading["steps"]
         # without error control the nominal steps are the longest (the published scripts' steps)
         growth = num["step_growth_limit"] if num["step_tolerance"] > 0 else 1.0
@@ -141,6 +251,16 @@ class Run:
         self.variables, self.profiles = solver.setup.history_variables(), solver.setup.history_profiles()
         self.last_checkpoint = time.perf_counter()
         return None
+
+    def start(self):
+        """The field writers, the stability monitor, and the resumed or initial state."""
+        if self.write_fields:
+            self.open_fields()
+        self.start_monitor()
+        if self.saved:
+            self.resume()
+        else:
+            self.records.append(_history_row(self.solver, 0, 0, 0.0, self.wall0, self.stability))
 
     def open_fields(self):
         saved = self.saved
@@ -168,7 +288,7 @@ class Run:
         solver, saved = self.solver, self.saved
         solver.restore_state(saved["solver"])
         solver.setup.restore_checkpoint(saved["setup"])
-        self.steps = saved["loop"]["step"]
+        self.steps = self.checkpoint_step = saved["loop"]["step"]
         self.control.restore_checkpoint(saved["controller"])
         self.wall0 = time.perf_counter() - saved["loop"]["elapsed"]
         self.records = saved["records"]
@@ -182,21 +302,24 @@ class Run:
 
     def loop(self) -> Outcome:
         while not self.control.finished(self.solver.t):
-            outcome = self.step()
+            outcome = self.together(self.step)
             if outcome is not None:
                 self.log(f"run ended: {outcome.status}")
                 return outcome
+            self.together(self.save, boundary=True)
         return COMPLETED
 
     def step(self) -> Outcome | None:
         """One load step: converge it, assess its stability, record it, check whether
         the run ends there; the outcome that ends it, or None."""
         solver, control, stability = self.solver, self.control, self.stability
+        self.settled = False
         dt = control.proposal(solver.t)
         if stability:
             stability.before_step()
         taken = self.converge(dt)
         if taken is None:
+            self.settled = True  # the failed attempts were rolled back
             return diverged(solver, stability, self.dt_nom)
         its, cuts, dt = taken
         self.steps += 1
@@ -206,11 +329,9 @@ class Run:
             stability.after_step()
             if self.fields and stability.critical is not None and not had_critical:
                 fill_mode_functions(solver, stability.critical.vector, self.mode)
+        self.settled = True
         self.record(its, cuts, dt)
-        outcome = self.check()
-        if outcome is None:
-            self.save()
-        return outcome
+        return self.check()
 
     def converge(self, dt: float) -> tuple[int, int, float] | None:
         """Take a step of `dt`, halved while Newton fails and shortened while the error
@@ -269,28 +390,32 @@ class Run:
         return _collapsed(solver, num["collapse_jacobian"])
 
     def save(self):
-        """The fields, the history and the checkpoint where they are due."""
+        """The fields, the checkpoint and the history where they are due."""
         output = self.case.output
         if self.fields and (self.steps % output["field_every"] == 0):
             self.fields.write(self.solver.t)
-        if self.steps % self.flush_every == 0:
-            self.flush("running")
         due = (output["checkpoint_every"] and self.steps % output["checkpoint_every"] == 0) or (
             output["checkpoint_seconds"] and time.perf_counter() - self.last_checkpoint > output["checkpoint_seconds"]
         )
         if self.comm.bcast(bool(due), root=0):  # rank 0's clock decides for all
             self.save_checkpoint()
             self.last_checkpoint = time.perf_counter()
+        # last, as it is rank 0's alone: should it fail (a full disk), the agreement point
+        # that follows is the next place the other ranks wait
+        if self.steps % self.flush_every == 0:
+            self.flush("running")
 
-    def flush(self, status: str):
-        meta = _meta(self.solver, self.wall0)
+    def dataset(self, status: str):
+        meta = _meta(self.solver, self.wall0) if self.solver else {}
         if self.stability:
             meta.update(self.stability.attributes())
+        return history_dataset(
+            self.records, self.case, status, extra_meta=meta, variables=self.variables, profiles=self.profiles
+        )
+
+    def flush(self, status: str):
         if self.comm.rank == 0:
-            ds = history_dataset(
-                self.records, self.case, status, extra_meta=meta, variables=self.variables, profiles=self.profiles
-            )
-            write_history(self.out / "history.nc", ds)
+            write_history(self.out / "history.nc", self.dataset(status))
 
     def save_checkpoint(self):
         solver = self.solver
@@ -304,35 +429,39 @@ class Run:
             "snapshots": self.fields.snapshots if self.fields else None,
         }
         checkpoint.write(self.out, self.comm, payload, self.steps, solver.t, self.case)
+        self.checkpoint_step = self.steps
 
     # the end
 
-    def failed(self, exc: Exception) -> Outcome:
-        """The outcome of an error during the run; called while it is handled."""
-        outcome = Outcome(f"failed: {type(exc).__name__}: {exc}", EXIT_FAILED, resumable=True)
-        self.log(f"run ended: {outcome.status}")
-        self.log.file_only(traceback.format_exc())  # the cause, for run.log
-        if self.comm.size > 1:
-            # An error on one rank would leave the others waiting in a collective;
-            # the history flushed so far stays on disk.
-            print(f"rank {self.comm.rank}: {outcome.status}", file=sys.stderr, flush=True)
-            self.comm.Abort(EXIT_FAILED)
-        return outcome
-
-    def finish(self, outcome: Outcome):
-        """Final fields and history with the run's status; the checkpoint removed unless resumable."""
+    def write_end(self, status: str):
         if self.fields:
-            self.fields.write(self.solver.t)
+            if self.settled:  # not the iterate of a step cut short
+                self.fields.write(self.solver.t)
             self.fields.close()
             self.fields.write_snapshots(self.out / "snapshots.nc")
-        self.flush(outcome.status)
+        self.flush(status)
+
+    def finish(self, outcome: Outcome) -> Outcome:
+        """Final fields and history with the run's status; the checkpoint removed unless
+        resumable. The outcome, failed if the history could not be written."""
+        try:
+            self.together(self.write_end, outcome.status)
+        except _End as end:
+            self.log(f"the history of the run's end not written: {end.outcome.status}")
+            outcome = Outcome(outcome.status, EXIT_FAILED, resumable=True)
         if not outcome.resumable:
             checkpoint.remove(self.out, self.comm)
+        else:
+            step = checkpoint.step_of(self.out) if self.comm.rank == 0 else None
+            if step is not None:
+                self.log(f"checkpoint of step {step} kept in {self.out / checkpoint.NAME}: --resume continues from it")
+        self.comm.barrier()  # every rank's caller finds the history written
         self.log(
             f"{outcome.status}; {self.steps} steps in {time.perf_counter() - self.wall0:.1f} s wall; "
             f"history in {self.out / 'history.nc'}"
         )
         self.log.close()
+        return outcome
 
 
 def _load_label(solver, value):
