@@ -230,3 +230,36 @@ def test_folds_listed_without_bisection_leave_the_bisection_budget_for_a_later_b
     m._before = None
     m.before_step()
     assert m._before is None  # eight bisections: the budget is spent
+
+
+@pytest.mark.slow
+def test_onset_and_instantaneous_points_do_not_move_with_the_step_count_the_step_resolution_one_does(tmp_path):
+    """The step tangent is 𝒦(1/Δt) without dashpots: its crossing moves with loading.steps.
+    The relaxed and instantaneous operators do not depend on Δt, so neither do their points
+    (a branch of τ' = 0.25 s on a 5 s ramp: partly relaxed, as in the paper's ramps)."""
+    from lce_core.run.runner import EXIT_OK, run_case
+
+    points = {}
+    for steps in (10, 40):
+        over = {
+            "geometry.aspect_ratio": 40.0,
+            "geometry.nx": 80,
+            "geometry.ny": 2,
+            "loading.shortening": 0.005,
+            "loading.steps": steps,
+            "loading.strain_rate": RATE,
+            "material.branches": [{"mu": 0.7e6, "tau": 0.5}],
+            "numerics.growth_rates": True,
+        }
+        out = tmp_path / str(steps)
+        code, status = run_case(load_case(CASE, over), out, write_fields=False)
+        assert code == EXIT_OK, status
+        from lce_core.analysis.aggregate import load_history
+
+        a = load_history(out / "history.nc").attrs
+        points[steps] = {k: 1.0 - a[f"{k}_load"] for k in ("onset", "step_resolution", "instantaneous")}
+    coarse, fine = points[10], points[40]
+    assert fine["step_resolution"] > 1.2 * coarse["step_resolution"]
+    assert fine["onset"] == pytest.approx(coarse["onset"], rel=3e-3)  # the bisection's tolerance
+    assert fine["instantaneous"] == pytest.approx(coarse["instantaneous"], rel=3e-3)
+    assert coarse["onset"] < coarse["step_resolution"] < coarse["instantaneous"]
