@@ -6,7 +6,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test test-quick lint docs setup benchmark regress reference clean
+.PHONY: run test test-quick slurm-test lint docs setup benchmark regress reference clean
 
 setup: $(STAMP)
 
@@ -21,12 +21,19 @@ $(STAMP): pyproject.toml
 run: $(STAMP)
 	$(BIN)/snakemake --cores 2
 
+# pyproject.toml adds -rs --strict-markers: every skip is listed with its reason, and the
+# summary line counts them ("N passed, M skipped")
 test: $(STAMP)
 	$(BIN)/python -m pytest -q tests
 
-# the tests that run no simulation (marks slow and mpi, see pyproject.toml)
+# the tests that run no simulation (marks slow, mpi and slurm, see pyproject.toml)
 test-quick: $(STAMP)
-	$(BIN)/python -m pytest -q -m "not slow and not mpi" tests
+	$(BIN)/python -m pytest -q -m "not slow and not mpi and not slurm" tests
+
+# the workflow on a single-node Slurm cluster of this machine (tools/slurm-up: root and
+# apt; the tests skip without them), brought up and torn down by the tests
+slurm-test: $(STAMP)
+	$(BIN)/python -m pytest -q -rs -m slurm tests/test_slurm.py
 
 # every check runs, and the target fails if any failed
 lint: $(STAMP)
@@ -45,20 +52,23 @@ docs: $(STAMP)
 benchmark: $(STAMP)
 	$(BIN)/python benchmarks/bench_cases.py
 
-# compare results/thresholds.csv with tests/reference (config regression); runs the sweep if needed
+# compare results/thresholds.csv with tests/reference (config regression); runs the sweep if
+# needed; then the coarse sweep of every case type against its reference (as make test does)
 regress: $(STAMP)
 	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/snakemake --cores 2 regress
+	$(BIN)/python -m pytest -q -m slow tests/test_regression.py -k coarse_sweep
 
-# Regenerate the references on purpose: make reference MSG="why". The default
-# sweep's table and the quick coarse table are rewritten and the changelog
-# beside them gains a line: date, code version (recipes are expanded before
-# they run, so git describe sees the tree that computed the tables) and MSG.
+# Regenerate the references on purpose: make reference MSG="why", on a committed tree
+# (results/ aside), so that the code version names the code that computed them. The
+# default sweep is rerun and the coarse sweep computed; both tables are compared with
+# the references they replace, and the changelog beside them gains an entry: date, code
+# version, MSG and every threshold that moved beyond its tolerance, old → new
+# (tests/regression_support.py, lce_core.analysis.regression.update_reference).
 reference: $(STAMP)
 	@test -n "$$MSG" || { echo 'make reference needs a reason: make reference MSG="why"' >&2; exit 2; }
-	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/snakemake --cores 2
-	cp results/thresholds.csv tests/reference/thresholds.csv
-	$(BIN)/python tests/regression_support.py --write
-	printf -- '- %s, %s: %s\n' "$$(date +%F)" "$(shell git describe --always --dirty)" "$$MSG" >> tests/reference/CHANGELOG.md
+	@$(BIN)/python tests/regression_support.py --require-clean
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/snakemake --cores 2 --forcerun simulate
+	$(BIN)/python tests/regression_support.py --update-references "$$MSG"
 
 clean:
 	rm -rf results .snakemake

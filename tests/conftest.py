@@ -21,6 +21,17 @@ def eval_at_point(msh, expr, jit_options=None):
     return lambda: e.eval(msh, cells).reshape(-1).copy()
 
 
+def snakemake():
+    """The snakemake installed with this interpreter, else the one on PATH. It is a
+    dependency of lce_core (pyproject.toml), so a missing one fails the test that
+    needs it, naming the cause, instead of skipping it."""
+    exe = Path(sys.executable).parent / "snakemake"
+    found = str(exe) if exe.exists() else shutil.which("snakemake")
+    if found is None:
+        pytest.fail("snakemake is not installed, and lce_core depends on it: pip install -e '.[test]'")
+    return found
+
+
 def mpirun():
     """The MPI launcher installed with this interpreter, else the one on PATH (None: none)."""
     exe = Path(sys.executable).parent / "mpirun"

@@ -1,6 +1,7 @@
 """Threshold and mode algorithms on synthetic curves with known answers; the analysis and
 figure modules without the solver stack, and the figures' writer."""
 
+import functools
 import json
 import os
 import subprocess
@@ -10,11 +11,13 @@ import textwrap
 import numpy as np
 import pytest
 import xarray as xr
+from scipy.linalg import eig_banded
 
 from lce_core.cases.thresholds import (
     buckling_mode,
     clamped_modes,
     direction_changes,
+    field_direction,
     freedericksz_thresholds,
     slope_change,
 )
@@ -36,6 +39,52 @@ def test_freedericksz_thresholds_are_nan_when_the_director_never_turns():
     assert np.isnan(freedericksz_thresholds(phi, np.full(50, 5.0), 5.0)["onset"])
 
 
+def _tanh_turn(theta0, target):
+    """θ(φ) turning from θ0 to `target` [deg], half-way at φ = 5, width 0.5."""
+    phi = np.linspace(0, 10, 401)
+    return phi, theta0 + (target - theta0) * 0.5 * (1 + np.tanh((phi - 5.0) / 0.5))
+
+
+@pytest.mark.parametrize(
+    "theta0, target",
+    [
+        (120.0, 90.0),  # turns down by 30° to the field, not "90° - 120°"
+        (-30.0, -90.0),  # -90° is the field direction nearest -30° (n and -n: one director)
+        (150.0, 90.0),
+        (-150.0, -90.0),
+        (60.0, 90.0),
+    ],
+)
+def test_freedericksz_thresholds_for_an_initial_angle_anywhere(theta0, target):
+    """θ0 ∈ [-180°, 180°]: the transition runs to the nearest of 90° + k·180°, and its
+    onset, mid-point and completion are 5 %, 50 %, 95 % of that turn (here at
+    φ = 5 ∓ 0.5 artanh(0.9) and 5, as for θ0 = 5°)."""
+    phi, theta = _tanh_turn(theta0, target)
+    th = freedericksz_thresholds(phi, theta, theta0)
+    assert th["mid"] == pytest.approx(5.0, abs=1e-3)
+    assert th["onset"] == pytest.approx(5.0 - 0.5 * np.arctanh(0.9), abs=2e-3)
+    assert th["complete"] == pytest.approx(5.0 + 0.5 * np.arctanh(0.9), abs=2e-3)
+
+
+def test_freedericksz_thresholds_of_a_director_along_or_across_the_field():
+    for target in (-90.0, 90.0):  # perpendicular to the field: it may turn either way
+        phi, theta = _tanh_turn(0.0, target)
+        assert freedericksz_thresholds(phi, theta, 0.0)["mid"] == pytest.approx(5.0, abs=1e-3)
+    # along the field already: no transition
+    assert all(np.isnan(v) for v in freedericksz_thresholds(phi, np.full(phi.size, 90.0), 90.0).values())
+    # a turn away from the field (-30° toward 0°) is no Fréedericksz transition
+    phi, theta = _tanh_turn(-30.0, 0.0)
+    assert all(np.isnan(v) for v in freedericksz_thresholds(phi, theta, -30.0).values())
+
+
+def test_the_field_direction_is_the_nearest_of_90_plus_multiples_of_180():
+    for theta0 in np.linspace(-180.0, 180.0, 721):
+        target = field_direction(theta0)
+        assert (target - 90.0) % 180.0 == pytest.approx(0.0, abs=1e-9)
+        assert abs(target - theta0) <= 90.0 + 1e-9
+    assert [field_direction(t) for t in (5.0, 120.0, -30.0, -120.0, 90.0, -90.0)] == [90, 90, -90, -90, 90, -90]
+
+
 def test_slope_change_finds_the_kink_of_a_piecewise_response():
     phi = np.linspace(0, 6, 241)
     r = np.where(phi < 4.2, 1e-3 * phi, 1e-3 * 4.2 + 0.5 * (phi - 4.2))
@@ -50,12 +99,84 @@ def test_slope_change_ignores_smooth_growth_before_the_jump():
     assert slope_change(phi, r) == pytest.approx(4.9, abs=0.05)
 
 
-def test_buckling_mode_identifies_clamped_modes():
-    x = np.linspace(0, 3.4, 101)
-    m = clamped_modes(x, 3.4)
-    assert buckling_mode(x, m[0])[0] == 1
-    assert buckling_mode(x, 0.3 * m[0] + m[1])[0] == 2
-    assert buckling_mode(x, -m[2] + 0.2 * m[1])[0] == 3
+def _gauss(a, b, n=80):
+    """Gauss-Legendre points and weights on [a, b] (exact for polynomials of degree 2n - 1)."""
+    xg, wg = np.polynomial.legendre.leggauss(n)
+    return a + 0.5 * (b - a) * (xg + 1.0), 0.5 * (b - a) * wg
+
+
+@functools.cache
+def _beam_modes_by_finite_differences(length, n_inner=600, n_modes=5):
+    """Clamped-clamped Euler-Bernoulli modes, w'''' = β⁴ w with w = w' = 0 at both ends,
+    from the five-point finite difference of w'''' on the inner nodes (ghost nodes
+    mirrored for w' = 0: w(-h) = w(h)). Returns βL, the node coordinates (ends
+    included) and the modes scaled to max |w| = 1, positive next to x = 0. No use of
+    lce_core's closed form."""
+    h = length / (n_inner + 1)
+    bands = np.zeros((3, n_inner))  # upper banded storage, the diagonal last
+    bands[0, 2:], bands[1, 1:], bands[2] = 1.0, -4.0, 6.0
+    bands[2, 0] = bands[2, -1] = 7.0  # the mirrored ghost node adds its 1 to the diagonal
+    lam, vec = eig_banded(bands / h**4, select="i", select_range=(0, n_modes - 1))
+    x = np.linspace(0.0, length, n_inner + 2)
+    modes = np.zeros((n_modes, x.size))
+    modes[:, 1:-1] = vec.T
+    modes /= np.abs(modes).max(axis=1, keepdims=True) * np.sign(modes[:, 1:2])
+    return lam**0.25 * length, x, modes
+
+
+def test_clamped_modes_vanish_with_their_slope_at_both_ends():
+    length = 3.4
+    xs = np.linspace(0.0, length, 2001)
+    sampled = clamped_modes(xs, length, n_modes=5)
+    wmax = np.abs(sampled).max(axis=1)
+    dmax = np.abs(np.gradient(sampled, xs, axis=1)).max(axis=1)
+    h = 1e-4 * length
+    for end in (0.0, length):
+        w = clamped_modes(np.array([end]), length, 5)[:, 0]
+        assert np.all(np.abs(w) <= 1e-8 * wmax), (end, w / wmax)
+        # w' by a central difference about the end (the closed form is analytic beyond [0, L])
+        slope = (clamped_modes(np.array([end + h]), length, 5) - clamped_modes(np.array([end - h]), length, 5))[:, 0]
+        slope /= 2 * h
+        assert np.all(np.abs(slope) <= 1e-5 * dmax), (end, slope / dmax)
+
+
+def test_clamped_modes_are_orthogonal_on_the_span():
+    length = 3.4
+    x, w = _gauss(0.0, length)
+    m = clamped_modes(x, length, n_modes=5)
+    gram = (m * w) @ m.T
+    norm = np.sqrt(np.diag(gram))
+    assert np.abs(gram / np.outer(norm, norm) - np.eye(5)).max() < 1e-8
+
+
+def test_clamped_modes_are_the_beam_modes_of_finite_differences():
+    length = 3.4
+    beta_l, x, fd = _beam_modes_by_finite_differences(length)
+    # roots of cos βL cosh βL = 1 (to the O(h²) of the differences)
+    assert beta_l == pytest.approx([4.7300, 7.8532, 10.9956, 14.1372, 17.2788], rel=1e-4)
+    closed = clamped_modes(x, length, n_modes=5)
+    closed /= np.abs(closed).max(axis=1, keepdims=True)
+    for k in range(5):
+        assert np.abs(closed[k] - fd[k]).max() < 1e-3, k + 1
+
+
+def test_buckling_mode_identifies_beam_modes_built_without_it():
+    """Mode numbers and coefficients of deflections made of finite-difference beam modes,
+    on a coarsely sampled mid-line that starts at x = 0.5, not 0."""
+    length, start = 3.4, 0.5
+    _, x_fd, fd = _beam_modes_by_finite_differences(length)
+    x = np.linspace(start, start + length, 81)
+    modes = np.array([np.interp(x - start, x_fd, f) for f in fd])
+    for k in range(4):
+        mode, coef = buckling_mode(x, modes[k])
+        assert mode == k + 1
+        assert abs(coef[k]) > 0.999 and np.abs(np.delete(coef, k)).max() < 0.03
+    mode, coef = buckling_mode(x, 0.3 * modes[0] - modes[1])
+    assert mode == 2
+    # normalized: the projections of w/||w|| on the modes of unit norm
+    c1, c2 = 0.3 * np.linalg.norm(modes[0]), -np.linalg.norm(modes[1])
+    assert coef[:2] == pytest.approx(np.array([c1, c2]) / np.hypot(c1, c2), abs=0.01)
+    assert buckling_mode(x, 0.2 * modes[1] - modes[2])[0] == 3
 
 
 def test_direction_changes_of_a_two_sided_bending_history():

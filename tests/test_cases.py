@@ -42,6 +42,18 @@ def test_bilayer_cantilever_shows_two_sided_actuation(tmp_path):
     assert np.all(ds["principal_stretch"].values >= 1.0)
 
 
+# The buckling runs below (20×2 quadrilaterals, 40 nominal steps, no branch switching),
+# recorded from these fixtures' runs at f86cfd3 (the same with the tree of this test):
+# r = 1.5 jumps at 4.200 kV into mode 2 (coefficients 0.204;0.975;-0.025;-0.076), its
+# tangent critical at 3956.25 V in mode 1, and collapses at 5.1 kV; r = 2.1 jumps at
+# 4.950 kV into mode 1 (-0.989;0.127;0.076;0.010), critical at 5821.9 V in mode 2,
+# collapses at 6.0 kV. The jump is a recorded step, so 1 % is tighter than a step.
+RECORDED = {
+    1.5: {"buckling_critical_kV": 4.200, "buckling_mode": 2, "critical_kV": 3.95625, "final_load": 5.1},
+    2.1: {"buckling_critical_kV": 4.950, "buckling_mode": 1, "critical_kV": 5.821875, "final_load": 6.0},
+}
+
+
 @pytest.fixture(scope="module")
 def buckling_runs(tmp_path_factory):
     out = {}
@@ -70,22 +82,30 @@ def test_clamped_bilayer_buckles_abruptly_into_a_low_mode(buckling_runs):
     assert ds["midline_deflection"].dims == ("time", "x") and ds["x"].attrs["units"] == "m"
     assert ds["midline_deflection"].attrs["units"] == "m"
     th = run_thresholds(ds)
-    assert 3.5 < th["buckling_critical_kV"] < 5.5
-    # the buckled beam goes on to 6 kV or until a cell collapses (J → 0), well past the jump
+    rec = RECORDED[1.5]
+    assert th["buckling_critical_kV"] == pytest.approx(rec["buckling_critical_kV"], rel=0.01)
+    assert th["critical_kV"] == pytest.approx(rec["critical_kV"], rel=0.01)  # the tangent's, before the jump
+    # the buckled beam goes on until a cell collapses (J → 0), well past the jump
+    assert th["status"].startswith("collapsed")
+    assert th["final_load"] == pytest.approx(rec["final_load"], rel=0.02)
     assert th["final_load"] > th["buckling_critical_kV"] + 0.3
     # θ0 = 5° breaks the mirror symmetry x → Lx - x, the pre-buckling shape mixes
-    # modes 1 and 2 and which one the jump selects depends on the mesh (mode 1 on
-    # the published mesh); either way the buckle is one clean clamped-clamped mode
-    assert th["buckling_mode"] in (1, 2)
-    assert max(abs(float(c)) for c in th["mode_coefficients"].split(";")) > 0.9
+    # modes 1 and 2 and which one the jump selects depends on the mesh: mode 2 on this
+    # one (mode 1 on the published mesh), a clean clamped-clamped mode
+    assert th["buckling_mode"] == rec["buckling_mode"]
+    assert max(abs(float(c)) for c in th["mode_coefficients"].split(";")) > 0.95
     amp = ds["midline_amplitude"].values
     kv = ds["phi"].values / 1e3
     assert amp[kv < th["buckling_critical_kV"] - 0.3].max() < 0.1 * amp.max()  # flat before, jump after
 
 
 def test_buckling_voltage_rises_with_r(buckling_runs):
-    crit = {r: run_thresholds(ds)["buckling_critical_kV"] for r, ds in buckling_runs.items()}
-    assert crit[2.1] > crit[1.5]
+    th = {r: run_thresholds(ds) for r, ds in buckling_runs.items()}
+    assert th[2.1]["buckling_critical_kV"] > th[1.5]["buckling_critical_kV"]
+    rec = RECORDED[2.1]
+    assert th[2.1]["buckling_critical_kV"] == pytest.approx(rec["buckling_critical_kV"], rel=0.01)
+    assert th[2.1]["critical_kV"] == pytest.approx(rec["critical_kV"], rel=0.01)
+    assert th[2.1]["buckling_mode"] == rec["buckling_mode"]
 
 
 def test_uniaxial_tension_in_plane_stress(tmp_path):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import xarray as xr
 import yaml
-from test_convergence import ROOT, _dry, _jobs, needs_snakemake
+from test_convergence import ROOT, _dry, _jobs
 
 from lce_core.analysis import comparison as cp
 from lce_core.study.sweeps import run_table
@@ -128,7 +128,6 @@ def test_a_bad_comparison_is_refused_naming_the_field(change, message):
     assert message in cp.comparison_problem("bending_formulations", spec)
 
 
-@needs_snakemake
 def test_a_comparison_alone_is_a_study_and_plans_its_runs(tmp_path):
     cfg = {
         "results": str(tmp_path / "r"),

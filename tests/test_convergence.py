@@ -3,15 +3,14 @@ expansion of the config section into level sweeps, and the jobs the quick study 
 
 import math
 import re
-import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from conftest import snakemake
 
 from lce_core.analysis import convergence as cv
 from lce_core.params.case import load_case
@@ -153,15 +152,10 @@ def test_the_study_table_has_a_row_per_threshold_and_level():
     assert measure == "dt"
 
 
-def _snakemake():
-    exe = Path(sys.executable).parent / "snakemake"
-    return str(exe) if exe.exists() else shutil.which("snakemake")
-
-
 def _dry(*args):
     return subprocess.run(
         [
-            _snakemake(),
+            snakemake(),
             "-n",
             "-F",
             "--cores",
@@ -182,10 +176,6 @@ def _jobs(out):
     return {m[1]: int(m[2]) for m in re.finditer(r"^(\w+)\s+(\d+)$", out, re.M)}
 
 
-needs_snakemake = pytest.mark.skipif(_snakemake() is None, reason="snakemake not installed")
-
-
-@needs_snakemake
 def test_the_quick_study_plans_its_levels_and_one_convergence_job_per_study():
     r = _dry("--configfile", "config/convergence.yaml")
     assert r.returncode == 0, r.stderr[-2000:]
@@ -208,7 +198,6 @@ def test_the_quick_study_plans_its_levels_and_one_convergence_job_per_study():
     assert "simulate convergence-freedericksz_steps-steps~150/" not in r.stdout
 
 
-@needs_snakemake
 def test_a_bad_threshold_or_level_is_refused_naming_the_study(tmp_path):
     cfg = _quick()
     cfg["convergence"]["bending_mesh"]["thresholds"].append("bending_reversal_kV")
@@ -239,7 +228,6 @@ def test_an_order_far_below_the_asymptotic_range_is_not_extrapolated():
     assert 0 < res.order < 0.5 and math.isnan(res.extrapolated) and "asymptotic" in res.reason
 
 
-@needs_snakemake
 def test_a_repeated_level_is_refused(tmp_path):
     cfg = _quick()
     levels = cfg["convergence"]["buckling_mesh"]["levels"]

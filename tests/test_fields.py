@@ -152,13 +152,15 @@ def test_a_caller_field_is_written_alongside(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.mpi
-@pytest.mark.skipif(mpirun() is None, reason="no mpirun")
 def test_two_ranks_write_the_same_fields_in_two_pieces(serial, tmp_path):
+    # the MPI launcher comes with the solver's wheels (MPICH's in .venv/bin): a dependency
+    launcher = mpirun()
+    assert launcher is not None, "no mpirun next to the interpreter or on PATH (dolfinx-solver-real installs one)"
     out1, case = serial
     sets = [a for k, v in SMALL.items() for a in ("--set", f"{k}={v}")]
     r = subprocess.run(
         [
-            mpirun(),
+            launcher,
             "-n",
             "2",
             sys.executable,

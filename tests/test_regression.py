@@ -1,18 +1,38 @@
 """Regression of threshold tables: the comparison (pure pandas, lce_core.analysis.regression),
-its command line and rule bodies, and the quick coarse sweep."""
+its command line and rule bodies, the coarse sweep of every case type (recomputed here, so
+in `make test` and CI) and the regeneration of references (`make reference`)."""
 
 import subprocess
 import sys
 
 import pandas as pd
 import pytest
+import yaml
+from regression_support import COARSE, DEFAULT_REFERENCE, ROOT, compute, regression_section
 from regression_support import REFERENCE as COARSE_REFERENCE
-from regression_support import ROOT, compute, regression_section
 
 from lce_core.analysis import regression as rg
+from lce_core.study.workflow_config import config_error
 
-DEFAULT_REFERENCE = ROOT / "tests" / "reference" / "thresholds.csv"
 CASE_TYPES = {"freedericksz", "bending", "buckling", "uniaxial"}
+# what each case type produces, which the coarse reference must hold for every run of it:
+# a critical point from the tangent or the thresholds of the case type
+PRODUCES = {
+    "freedericksz": ["freedericksz_onset_kV", "freedericksz_mid_kV", "freedericksz_complete_kV"],
+    "bending": ["rotation_reversals_kV", "n_rotation_reversals"],
+    "buckling": ["critical_kV", "critical_mode", "buckling_critical_kV", "buckling_mode", "mode_coefficients"],
+    "uniaxial": ["stress_at_final_stretch_Pa"],
+    "compression": ["critical_stretch", "critical_mode"],
+}
+# one threshold per case type moved past its tolerance in the perturbation tests
+KEY_THRESHOLD = {
+    "freedericksz": "freedericksz_mid_kV",
+    "bending": "rotation_reversals_kV",
+    "buckling": "critical_kV",
+    "uniaxial": "stress_at_final_stretch_Pa",
+    "compression": "critical_stretch",
+}
+REFERENCES = {"default": DEFAULT_REFERENCE, "coarse": COARSE_REFERENCE}
 
 
 @pytest.fixture(scope="module")
@@ -50,33 +70,140 @@ def _synthetic(**columns):
     return pd.DataFrame(base)
 
 
+def _bound(tol, x):
+    """The largest |change| of x that `tol` allows."""
+    return tol.abs + tol.rel * abs(x)
+
+
+def _shifted(cell, tol, factor):
+    """A numeric cell ("4.1", "2.175;2.850") with its last element moved by `factor` times
+    the change its tolerance allows (an exact one by `factor` rounded up)."""
+    values = [float(v) for v in cell.split(";")]
+    step = max(1, round(factor)) if tol.exact else factor * _bound(tol, values[-1])
+    values[-1] += step
+    return ";".join(repr(v) for v in values)
+
+
 @pytest.mark.slow
-def test_coarse_freedericksz_thresholds_match_the_reference(spec):
+def test_the_coarse_sweep_of_every_case_type_reproduces_its_reference(spec):
+    """tests/reference/coarse.yaml recomputed (the workflow's aggregation) and compared with
+    thresholds-coarse.csv threshold by threshold: in `make test`, so in CI."""
     new = compute()
-    table = rg.compare(new, rg.read_table(COARSE_REFERENCE), spec)
+    ref = rg.read_table(COARSE_REFERENCE)
+    table = rg.compare(new, ref, spec)
     assert not rg.failures(table), "\n".join(rg.failures(table))
-    assert {"freedericksz_onset_kV", "freedericksz_mid_kV", "freedericksz_complete_kV", "status", "final_load"} <= set(
-        table["threshold"]
-    )
-    # the physics the table encodes: larger θ0 turns earlier (Fig 7a)
-    mid = new.set_index("theta0")["freedericksz_mid_kV"]
-    assert mid[30.0] < mid[5.0]
+    # every case type, and what it produces, was compared (not merely present)
+    compared = table[(table["reference"] != "") & (table["value"] != "")]
+    per_case = compared.groupby("case")["threshold"].agg(set)
+    assert set(per_case.index) == set(PRODUCES)
+    for case, names in PRODUCES.items():
+        assert set(names) <= per_case[case], case
+    assert rg.summary(table)["runs"].to_dict() == ref.groupby("case").size().to_dict()
+    # the physics the table encodes: larger θ0 turns earlier (Fig 7a); the mirror images
+    # θ0 → -θ0 and θ0 → 180° - θ0 turn alike (to the nearest field direction, ±90°)
+    fr = new[new["case"] == "freedericksz"]
+    mid = fr.set_index("run")["freedericksz_mid_kV"].astype(float)
+    assert mid["theta0~30"] < mid["theta0~5"]
+    assert mid["theta0~-30"] == pytest.approx(mid["theta0~30"], abs=1e-6)
+    assert mid["theta0~120"] == pytest.approx(mid["theta0~60"], abs=1e-6)
+
+
+def test_the_coarse_sweep_is_a_workflow_config():
+    schema = yaml.safe_load((ROOT / "workflow" / "schemas" / "config.schema.yaml").read_text())
+    assert config_error(yaml.safe_load(COARSE.read_text()), schema) is None
+
+
+def test_the_coarse_reference_holds_what_every_case_type_produces(spec):
+    ref = rg.read_table(COARSE_REFERENCE)
+    assert set(ref["case"]) == set(PRODUCES)
+    for case, names in PRODUCES.items():
+        rows = ref[ref["case"] == case]
+        for name in names:
+            assert (rows[name] != "").all(), (case, name)
+    # the critical points from the tangent are buckling points, of modes 1 and 2
+    stab = ref[ref["case"].isin(["buckling", "compression"])]
+    assert set(stab["instability"]) == {"buckling"}
+    assert set(stab["critical_mode"].astype(float)) == {1.0, 2.0}
+    assert (ref.loc[ref["case"] == "bending", "n_rotation_reversals"].astype(float) >= 1).all()
+    assert set(ref["status"].map(rg.status_kind)) == {"completed"}
+    # every threshold of the table has a declared tolerance
+    assert [c for c in rg.threshold_columns(ref, ref, spec) if c not in spec.tolerances] == []
 
 
 def test_the_default_reference_covers_every_case_type_with_declared_tolerances(reference, spec):
     assert set(reference["case"]) == CASE_TYPES
-    table = rg.compare(reference, reference, spec)
-    assert table["ok"].all()
-    assert rg.undeclared(table) == []
-    per_case = table.groupby("case")["threshold"].agg(set)
-    assert {"freedericksz_onset_kV", "freedericksz_mid_kV", "freedericksz_complete_kV"} <= per_case["freedericksz"]
-    assert {"buckling_critical_kV", "buckling_mode"} <= per_case["buckling"]
-    assert {"rotation_reversals_kV", "n_rotation_reversals"} <= per_case["bending"]
-    assert "stress_at_final_stretch_Pa" in per_case["uniaxial"]
-    # every run of a case type has a row for every threshold of that case type
-    s = rg.summary(table)
-    assert (s["rows"] == s["runs"] * s["thresholds"]).all()
-    assert "steps" not in set(table["threshold"])
+    assert [c for c in rg.threshold_columns(reference, reference, spec) if c not in spec.tolerances] == []
+    for case in CASE_TYPES:
+        rows = reference[reference["case"] == case]
+        assert (rows[KEY_THRESHOLD[case]] != "").any(), case
+    assert "steps" not in rg.threshold_columns(reference, reference, spec)
+
+
+@pytest.mark.parametrize("which", sorted(REFERENCES))
+def test_a_perturbed_reference_fails_naming_each_change(which, spec):
+    """One threshold of each case type moved past its tolerance, a run dropped and the kind
+    of a status changed: the comparison fails those rows and only those, and names each."""
+    ref = rg.read_table(REFERENCES[which])
+    new = ref.copy()
+    expected = set()
+    for case, column in KEY_THRESHOLD.items():
+        rows = new.index[(new["case"] == case) & (new[column] != "")]
+        if len(rows) == 0:
+            continue
+        i = rows[-1]
+        new.loc[i, column] = _shifted(new.loc[i, column], spec.tolerance(column), 1.5)
+        expected.add((new.loc[i, "sweep"], new.loc[i, "run"], column, "beyond tolerance"))
+    assert {e[2] for e in expected} >= {"freedericksz_mid_kV", "critical_kV", "stress_at_final_stretch_Pa"}
+    kept = new.index[new["status"].map(rg.status_kind) == "completed"]
+    changed, dropped = kept[0], kept[1]
+    new.loc[changed, "status"] = "diverged at φ = 1.0 kV (t = 1 s): Newton stagnated"
+    expected.add((new.loc[changed, "sweep"], new.loc[changed, "run"], "status", "changed"))
+    gone = (new.loc[dropped, "sweep"], new.loc[dropped, "run"])
+    new = new.drop(index=dropped)
+
+    table = rg.compare(new, ref, spec)
+    bad = _failed(table)
+    lost = bad[[key == gone for key in zip(bad["sweep"], bad["run"])]]
+    assert len(lost) > 0 and set(lost["status"]) == {"run not in new"}
+    rest = bad.drop(lost.index)
+    assert set(zip(rest["sweep"], rest["run"], rest["threshold"], rest["status"])) == expected
+    lines = rg.failures(table)
+    assert f"{gone[0]}/{gone[1]}: run not in new table" in lines
+    for sweep, run, column, _ in expected:
+        assert sum(line.startswith(f"{sweep}/{run} {column}") for line in lines) == 1, (sweep, run, column)
+    assert len(lines) == len(expected) + 1
+
+
+@pytest.mark.parametrize("which", sorted(REFERENCES))
+def test_every_threshold_moved_within_its_tolerance_passes(which, spec):
+    """Each numeric threshold of every run moved by 0.6 of what its tolerance allows (an
+    exact one not at all): no failure. Together with the test above, the tolerances bite
+    between 0.6 and 1.5 times their bounds, and at no other threshold."""
+    ref = rg.read_table(REFERENCES[which])
+    new = ref.copy()
+    moved = 0
+    for column in rg.threshold_columns(ref, ref, spec):
+        tol = spec.tolerance(column)
+        if tol.exact:
+            continue
+        for i in new.index[new[column] != ""]:
+            new.loc[i, column] = ";".join(
+                repr(float(v) + 0.6 * _bound(tol, float(v))) for v in new.loc[i, column].split(";")
+            )
+            moved += 1
+    assert moved > len(ref)
+    table = rg.compare(new, ref, spec)
+    assert rg.failures(table) == []
+    # and 1.5 times the bound fails every one of them
+    for column in rg.threshold_columns(ref, ref, spec):
+        tol = spec.tolerance(column)
+        if tol.exact:
+            continue
+        for i in new.index[new[column] != ""]:
+            new.loc[i, column] = ";".join(
+                repr(float(v) + 1.5 * _bound(tol, float(v))) for v in ref.loc[i, column].split(";")
+            )
+    assert (~rg.compare(new, ref, spec)["ok"]).sum() == moved
 
 
 @pytest.mark.parametrize(
@@ -230,3 +357,111 @@ def test_the_rule_bodies_write_the_table_and_fail_naming_the_threshold(tmp_path,
             assert "regress: 1 failed comparison(s)" in check_log.read_text()
         else:
             assert "within tolerance" in captured.out and "within tolerance" in check_log.read_text()
+
+
+CHANGELOG_HEAD = "# Reference threshold tables\n\n- 2026-01-01, 1234567: an earlier entry\n"
+
+
+def test_update_reference_records_every_threshold_beyond_tolerance_old_to_new(tmp_path, spec):
+    """What `make reference` runs: each new table compared with the reference it replaces,
+    the changelog gaining one entry that names every threshold beyond its tolerance (and
+    nothing within it), and the new tables made the references."""
+    ref = rg.read_table(COARSE_REFERENCE)
+    new = ref.copy()
+    buck = new.index[new["case"] == "buckling"][0]
+    old_crit = float(ref.loc[buck, "critical_kV"])
+    new.loc[buck, "critical_kV"] = repr(old_crit + 0.05)  # tolerance 0.01 kV
+    new.loc[buck, "buckling_mode"] = "1"  # exact, was 2
+    fr = new.index[new["run"] == "theta0~5"][0]
+    new.loc[fr, "freedericksz_mid_kV"] = repr(float(ref.loc[fr, "freedericksz_mid_kV"]) + 0.005)  # within 0.02
+    comp = new.index[new["case"] == "compression"][0]
+    new.loc[comp, "status"] = "diverged at λ = 0.99 (t = 12 s): Newton stagnated"
+    bend = new.index[new["case"] == "bending"][0]
+    new = new.drop(index=bend)
+    paths = {}
+    for name, table in (("ref.csv", ref), ("new.csv", new), ("other.csv", ref), ("other-new.csv", ref)):
+        paths[name] = tmp_path / name
+        table.to_csv(paths[name], index=False)
+    changelog = tmp_path / "CHANGELOG.md"
+    changelog.write_text(CHANGELOG_HEAD)
+    missing = tmp_path / "sub" / "fresh.csv"
+
+    changes = rg.update_reference(
+        [
+            (paths["new.csv"], paths["ref.csv"]),
+            (paths["other-new.csv"], paths["other.csv"]),
+            (paths["other-new.csv"], missing),
+        ],
+        regression_section(),
+        changelog,
+        "why it moved",
+        "abc1234",
+        date="2026-02-03",
+    )
+    b = ref.loc[buck]
+    expected = [
+        f"{ref.loc[bend, 'sweep']}/{ref.loc[bend, 'run']}: removed",
+        f"{b['sweep']}/{b['run']} critical_kV [kV]: {old_crit:.6g} → {old_crit + 0.05:.6g} (±0.01 kV)",
+        f"{b['sweep']}/{b['run']} buckling_mode [mode number]: 2 → 1 (exact)",
+        f"{ref.loc[comp, 'sweep']}/{ref.loc[comp, 'run']} status: completed → diverged (exact)",
+    ]
+    assert sorted(changes["ref.csv"]) == sorted(expected)
+    assert changes["other.csv"] == [] and changes["fresh.csv"] is None
+    text = changelog.read_text()
+    assert text.startswith(CHANGELOG_HEAD)  # appended
+    entry = text[len(CHANGELOG_HEAD) :].splitlines()
+    assert entry[0] == "- 2026-02-03, abc1234: why it moved"
+    assert entry[1] == "  - ref.csv: 4 beyond tolerance or changed (old → new):"
+    assert sorted(entry[2:6]) == sorted(f"    - {line}" for line in expected)
+    assert entry[6:] == ["  - other.csv: no threshold moved beyond its tolerance", "  - fresh.csv: new reference"]
+    assert "freedericksz_mid_kV" not in text
+    # the new tables are the references now
+    assert paths["ref.csv"].read_bytes() == paths["new.csv"].read_bytes()
+    assert missing.read_bytes() == paths["other-new.csv"].read_bytes()
+    with pytest.raises(ValueError, match="reason"):
+        rg.update_reference([(paths["new.csv"], paths["ref.csv"])], regression_section(), changelog, " ", "v")
+    assert changelog.read_text() == text
+
+
+def _git(cwd, *args):
+    return subprocess.run(
+        ["git", "-c", "user.name=t", "-c", "user.email=t@example.org", *args],
+        cwd=cwd,
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+
+
+def test_a_tree_with_uncommitted_changes_outside_results_is_dirty(tmp_path, monkeypatch, capsys):
+    import regression_support
+
+    _git(tmp_path, "init", "-q")
+    (tmp_path / "a.py").write_text("a = 1\n")
+    (tmp_path / "results").mkdir()
+    _git(tmp_path, "add", "a.py")
+    _git(tmp_path, "commit", "-q", "-m", "a")
+    (tmp_path / "results" / "thresholds.csv").write_text("x\n")  # outputs do not count
+    assert rg.dirty_paths(tmp_path) == []
+    (tmp_path / "a.py").write_text("a = 2\n")
+    (tmp_path / "tests").mkdir()
+    (tmp_path / "tests" / "new.py").write_text("")
+    assert sorted(line[3:] for line in rg.dirty_paths(tmp_path)) == ["a.py", "tests/new.py"]
+    # make reference stops there, before any simulation, naming the files
+    monkeypatch.setattr(regression_support, "ROOT", tmp_path)
+    assert regression_support.update_references("why") == 2
+    err = capsys.readouterr().err
+    assert "uncommitted changes" in err and "a.py" in err and "tests/new.py" in err
+    assert regression_support.main(["--require-clean"]) == 2
+
+
+def test_make_reference_checks_the_tree_before_it_runs_the_sweep_and_then_records():
+    r = subprocess.run(["make", "-n", "reference", "MSG=why"], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+
+    def at(text):
+        return next(i for i, line in enumerate(lines) if text in line)
+
+    assert at("regression_support.py --require-clean") < at("snakemake --cores 2") < at("--update-references")
+    assert "cp results/thresholds.csv" not in r.stdout  # the references are written after the comparison

@@ -1,18 +1,23 @@
 """Stability from the quasi-static tangent: Euler buckling, Sylvester counts, classification."""
 
+import json
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 from mpi4py import MPI
+from regression_support import REFERENCE as COARSE_REFERENCE
+from regression_support import ROOT, coarse_config
 
-from lce_core.analysis.aggregate import load_history
+from lce_core.analysis import regression as rg
+from lce_core.analysis.aggregate import load_history, run_thresholds
 from lce_core.params.case import load_case
-from lce_core.run.runner import EXIT_COLLAPSED, EXIT_DIVERGED, EXIT_OK, run_case
+from lce_core.run.runner import EXIT_OK, run_case
 from lce_core.solve import mumps
 from lce_core.solve.solver import LCESolver
 from lce_core.stability import Assessment, CriticalPoint, StabilityAnalysis, StabilityMonitor
+from lce_core.study.sweeps import expand
 
 CASES = Path(__file__).resolve().parent.parent / "config" / "cases"
 
@@ -223,28 +228,104 @@ def test_reference_state_has_no_unstable_mode(name, overrides, formulation):
     stab.destroy()
 
 
+def _coarse_row(sweep):
+    """The run of `sweep` of the coarse regression sweep (tests/reference/coarse.yaml): its
+    case, and its row of the reference table that case computed (thresholds-coarse.csv)."""
+    config = coarse_config()
+    (run,) = expand(config["sweeps"][sweep])
+    ref = rg.read_table(COARSE_REFERENCE)
+    (row,) = ref[(ref["sweep"] == sweep) & (ref["run"] == run["id"])].to_dict("records")
+    return load_case(ROOT / config["sweeps"][sweep]["case"], run["overrides"]), row
+
+
 @pytest.mark.slow
 def test_bilayer_buckling_is_located_from_the_tangent_before_the_jump(tmp_path):
-    """The tangent loses stability in a global mode before the mid-line jumps (coarse mesh;
-    on 20×2 the lowest eigenvalue only dips to ~0.005 and recovers: an imperfect bifurcation)."""
-    case = load_case(
-        CASES / "buckling-published.yaml",
-        {
-            "geometry.nx": 40,
-            "geometry.ny": 4,
-            "loading.steps": 40,
-            "loading.phi_max": 4400.0,
-            "output.midline_points": 41,
-        },
-    )
+    """The tangent loses stability in a global mode before the mid-line jumps, on the coarse
+    sweep's 40×4 mesh (on 20×2 the lowest eigenvalue only dips to ~0.005 and recovers: an
+    imperfect bifurcation); the values are those of its row of the coarse reference."""
+    case, ref = _coarse_row("coarse_buckling")
+    assert case.numerics["branch_switching"]  # buckling-published.yaml switches branches
     code, status = run_case(case, tmp_path, write_fields=False)
-    assert code in (EXIT_OK, EXIT_COLLAPSED, EXIT_DIVERGED), status
+    assert code == EXIT_OK, status
     ds = load_history(tmp_path / "history.nc")
     assert ds.attrs["instability"] == "buckling"
-    assert int(ds.attrs["critical_mode"]) in (1, 2)
-    assert 3000.0 < float(ds.attrs["critical_load"]) < 4800.0
+    # critical point from the tangent: 3832.8 V in mode 1 (bisected to 3.4 V), within 1 %
+    assert float(ds.attrs["critical_load"]) == pytest.approx(1e3 * float(ref["critical_kV"]), rel=0.01)
+    assert int(ds.attrs["critical_mode"]) == int(float(ref["critical_mode"])) == 1
+    # the run switches onto the mode-1 branch there, and leaves it where mode 2 turns unstable
+    # (4159 V in this run's log); the buckle that forms is mode 2 (mode 2 also without switching
+    # on this mesh, where the mid-line jumps at 4.125 kV instead: the switch moves the jump)
+    assert "branch switching, critical mode added" in (tmp_path / "run.log").read_text()
+    buckling = [e for e in json.loads(ds.attrs["stability_events_json"]) if e["instability"] == "buckling"]
+    assert [e["mode"] for e in buckling[:2]] == [1, 2]
+    assert buckling[1]["load"] == pytest.approx(4159.4, rel=0.01)
+    th = run_thresholds(ds)
+    assert th["buckling_mode"] == int(float(ref["buckling_mode"])) == 2
+    assert th["buckling_critical_kV"] == pytest.approx(float(ref["buckling_critical_kV"]), rel=0.01)
     assert ds["stability_eigenvalues"].dims == ("time", "eig")
     assert ds["unstable_count"].attrs["units"] == "1"
+
+
+@pytest.mark.slow
+def test_branch_switching_adds_the_critical_mode_with_the_configured_sign_and_amplitude():
+    """At the critical point the monitor adds a v to the state, v the critical eigenvector
+    scaled to max |u| = numerics.branch_switch_amplitude and signed so that its largest |u|
+    component is positive, once, to the iterate and its committed copies (no velocity);
+    `switched` is recorded (the checkpoint carries it)."""
+    amplitude = 0.004  # not the default 1e-3
+    case = load_case(
+        CASES / "euler-strip.yaml",
+        {
+            "geometry.nx": 40,
+            "geometry.ny": 2,
+            "loading.steps": 14,
+            "loading.shortening": 1.4 * euler_strain(20),
+            "numerics.critical_rtol": 1e-5,
+            "numerics.branch_switching": True,
+            "numerics.branch_switch_amplitude": amplitude,
+        },
+    )
+    solver = LCESolver(case, comm=MPI.COMM_SELF)
+    dt = case.duration / case.loading["steps"]
+    monitor = StabilityMonitor(solver, case.numerics, dt)
+    switches = []
+    perturb = solver.perturb
+
+    def spy(dw):
+        switches.append({"before": solver.save_state(), "switched": monitor.switched})
+        perturb(dw)
+        switches[-1]["after"] = solver.save_state()
+
+    solver.perturb = spy
+    assert not monitor.switched
+    while solver.t < case.duration * (1.0 - 1e-12):
+        monitor.before_step()
+        assert solver.try_step(dt) is not None
+        monitor.after_step()
+    assert monitor.switched and monitor.checkpoint_state()["switched"]
+    assert len(switches) == 1 and not switches[0]["switched"]
+    cp = monitor.critical
+    assert cp.instability == "buckling" and cp.mode == 1
+    before, after = switches[0]["before"], switches[0]["after"]
+    # the state switched is the critical one
+    assert solver.setup.load_value(before["t"]) == pytest.approx(cp.load, rel=1e-12)
+    assert after["t"] == before["t"]
+    # after - before = c v, |c| max |v_u| = amplitude, + at the largest |v_u|
+    v = cp.vector.getArray(readonly=True).copy()  # one rank: the owned dofs are all of W
+    dw = after["w"] - before["w"]
+    assert v.size == dw.size
+    c = (dw @ v) / (v @ v)
+    assert np.linalg.norm(dw - c * v) <= 1e-12 * np.linalg.norm(dw)
+    vu = v[solver.u_map]
+    assert abs(c) * np.abs(vu).max() == pytest.approx(amplitude, rel=1e-12)
+    k = np.argmax(np.abs(vu))
+    assert dw[solver.u_map][k] == pytest.approx(amplitude, rel=1e-12)
+    assert np.abs(dw[solver.u_map]).max() == pytest.approx(amplitude, rel=1e-12)
+    # the committed copies move with it, and no velocity or acceleration is created
+    assert np.array_equal(after["w_n"] - before["w_n"], dw)
+    assert np.array_equal(after["u_n"] - before["u_n"], dw[solver.u_map])
+    assert np.array_equal(after["v_n"], before["v_n"]) and np.array_equal(after["a_n"], before["a_n"])
+    monitor.destroy()
 
 
 class _FakeAnalysis:

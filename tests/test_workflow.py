@@ -2,13 +2,12 @@
 
 import os
 import re
-import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
+from conftest import snakemake
 
 from lce_core.study.sweeps import expand, overrides_args
 from lce_core.study.workflow_config import config_error, mpi_launcher
@@ -30,14 +29,9 @@ def test_runs_are_the_cartesian_product_and_their_ids_name_the_parameters():
     assert overrides_args({"a.b": 1})[-1] == "a.b=1"
 
 
-def _snakemake():
-    exe = Path(sys.executable).parent / "snakemake"
-    return str(exe) if exe.exists() else shutil.which("snakemake")
-
-
 def _snake(*args, env=None):
     return subprocess.run(
-        [_snakemake(), "--cores", "1", "--directory", str(ROOT), "--snakefile", str(ROOT / "Snakefile"), *args],
+        [snakemake(), "--cores", "1", "--directory", str(ROOT), "--snakefile", str(ROOT / "Snakefile"), *args],
         capture_output=True,
         text=True,
         cwd=ROOT,
@@ -65,9 +59,6 @@ def _errors(out):
     return [
         line for line in out.splitlines() if line.strip() and not line.startswith("Using workflow specific profile")
     ]
-
-
-pytestmark = pytest.mark.skipif(_snakemake() is None, reason="snakemake not installed")
 
 
 def _default():
@@ -126,8 +117,8 @@ def _bad(path, value):
         (
             ["figures", "fig5_uniaxial", "kind"],
             "bars",
-            "config: figures.fig5_uniaxial.kind must be one of voltage_response, stress_stretch, mode_map, eigenvalue_paths "
-            "(what is drawn), got 'bars'",
+            "config: figures.fig5_uniaxial.kind must be one of voltage_response, stress_stretch, mode_map, "
+            "eigenvalue_paths, growth_rates (what is drawn), got 'bars'",
         ),
         (
             ["figures", "fig13_buckling", "responses", 1],
@@ -215,11 +206,12 @@ def test_a_config_file_on_the_command_line_is_the_whole_study():
     assert r.returncode == 0, r.stderr[-2000:]
     jobs = _jobs(r.stdout)
     assert _runs(paper) == 79
-    # six runs are shared by two sweeps; of the 16 convergence levels, 5 are runs of the
-    # sweeps; the 8 runs of the comparison are new
+    # six runs are shared by two sweeps; of the 16 convergence levels, 4 are runs of the
+    # sweeps (the shipped buckling-mode2 level is not fig16_rate's rate 10 run, which
+    # computes growth rates); the 8 runs of the comparison are new
     levels = sum(len(s["levels"]) for s in paper["convergence"].values())
     compared = sum(len(c["runs"]) for c in paper["comparisons"].values())
-    assert levels == 16 and compared == 8 and jobs["simulate"] == 73 + 11 + 8
+    assert levels == 16 and compared == 8 and jobs["simulate"] == 73 + 12 + 8
     assert jobs["aggregate"] == len(paper["sweeps"]) + levels + compared
     assert jobs["convergence"] == len(paper["convergence"])
     assert jobs["comparison"] == len(paper["comparisons"])
@@ -318,7 +310,7 @@ def test_paper_config_lists_every_figure():
     r = _snake("-n", "--configfile", "config/paper.yaml", "--quiet", "rules")
     assert r.returncode == 0, r.stderr[-2000:]
     r = subprocess.run(
-        [_snakemake(), "-n", "--cores", "1", "--configfile", "config/paper.yaml", "-p"],
+        [snakemake(), "-n", "--cores", "1", "--configfile", "config/paper.yaml", "-p"],
         capture_output=True,
         text=True,
         cwd=ROOT,
@@ -328,38 +320,35 @@ def test_paper_config_lists_every_figure():
         assert f"results/paper/figures/{fig}.png" in out, fig
 
 
-def _slurm_plugin():
-    try:
-        import snakemake_executor_plugin_slurm  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-@pytest.mark.skipif(
-    not _slurm_plugin(),
-    reason="snakemake-executor-plugin-slurm is not installed "
-    "(pip install -e '.[cluster]'); profiles/slurm needs it even for a dry run",
-)
 @pytest.mark.parametrize("ranks", [None, 4])
 def test_the_slurm_profile_runs_each_simulation_on_the_configured_ranks_with_srun(ranks):
     """Dry run of the paper's study through profiles/slurm: every simulate job requests
-    `tasks` = config ranks and launches them with `srun -n <ranks>` (the profile's `mpi`)."""
+    `tasks` = config ranks and launches them with `srun --mpi=pmi2 -n <ranks>` (the
+    profile's `mpi`), or, for one rank, with no launcher (no `mpi` resource: the slurm
+    plugin refuses an MPI job of one task and runs the job in an srun step of its own).
+    The slurm executor plugin is a test dependency (pyproject.toml, [test]): the dry run
+    needs it, and a missing one fails here."""
+    import snakemake_executor_plugin_slurm  # noqa: F401
+
     paper = yaml.safe_load((ROOT / "config" / "paper.yaml").read_text())
     expected = paper["ranks"] if ranks is None else ranks
     extra = [] if ranks is None else ["--config", f"ranks={ranks}"]
-    r = _snake("-n", "-F", "-p", "--profile", "profiles/slurm", "--configfile", "config/paper.yaml", *extra)
+    # --cores 2 (as profiles/default, which _snake's --cores 1 overrides): the profile names
+    # srun for a job of more than one thread, and --cores scales threads (= ranks) down
+    r = _snake(
+        "-n", "-F", "-p", "--cores", "2", "--profile", "profiles/slurm", "--configfile", "config/paper.yaml", *extra
+    )
     out = r.stdout + r.stderr
     assert r.returncode == 0, out[-3000:]
     assert "Using profiles profiles/slurm" in out
     jobs = _jobs(r.stdout)
     # the job's message names resources.tasks, its shell command resources.mpi and resources.tasks
     messages = re.findall(r"^Job \d+: simulate \S+ on (\d+) rank\(s\)$", r.stdout, re.M)
-    launches = re.findall(r"^Shell command: OMP_NUM_THREADS=1 (\S+) -n (\d+) \S+ -m lce_core\.cli run ", r.stdout, re.M)
-    n = 73 + 11 + 8  # the sweeps' simulations, the convergence levels no sweep has, the comparison
+    launches = re.findall(r"^Shell command: OMP_NUM_THREADS=1 (.*?) \S+ -m lce_core\.cli run ", r.stdout, re.M)
+    n = 73 + 12 + 8  # the sweeps' simulations, the convergence levels no sweep has, the comparison
     assert jobs["simulate"] == n and len(messages) == len(launches) == n
     assert set(messages) == {str(expected)}
-    assert set(launches) == {("srun", str(expected))}
+    assert set(launches) == {"env -u PMI_FD" if expected == 1 else f"srun --mpi=pmi2 -n {expected}"}
 
 
 def test_a_bad_regression_tolerance_is_refused_by_the_schema(tmp_path):

@@ -7,7 +7,9 @@ pandas only (no dolfinx): used on CSV tables as written by the aggregation (one
 row per run) by the workflow's `regression` and `regress` rules (`write_regression`,
 `check_regression`), by the command line above (any two tables, with the
 tolerances of a config's `regression` section; exit 1 naming every failed
-comparison, 2 on bad input) and by tests/test_regression.py.
+comparison, 2 on bad input) and by tests/test_regression.py; `update_reference`
+makes new tables the references (`make reference`), recording in the changelog
+every threshold that moved beyond its tolerance, old → new.
 
 Which columns are thresholds. The key is (sweep, run); `case` names the case
 type and groups the report. The sweep axes (theta0, rate, ...) are inputs: they
@@ -39,7 +41,10 @@ status saying which table lacks it: nothing is dropped silently.
 from __future__ import annotations
 
 import argparse
+import datetime
 import math
+import shutil
+import subprocess
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -324,6 +329,89 @@ def check_regression(comparison, log) -> int:
     print(text)
     print(verdict, file=sys.stderr if bad else sys.stdout)
     return 1 if bad else 0
+
+
+# ------------------------------------------------------------ regenerating a reference
+
+
+def moved(table: pd.DataFrame) -> list:
+    """The failed comparisons of `table` (from `compare`), one line each for a changelog:
+    `sweep/run threshold [unit]: old → new (tolerance)`, the status by its kind; a run or
+    a column present in one table only once, saying which."""
+    bad = table[~table["ok"].astype(bool)]
+    lines = []
+    for (sweep, run, status), t in bad.groupby(["sweep", "run", "status"], sort=False):
+        if status.startswith("run not in"):
+            lines.append(f"{sweep}/{run}: " + ("removed" if status.endswith("new") else "added"))
+            bad = bad.drop(t.index)
+    for (col, status), t in bad.groupby(["threshold", "status"], sort=False):
+        if status.startswith("column not in"):
+            lines.append(f"{col}: " + ("removed" if status.endswith("new") else "added") + f" ({len(t)} runs)")
+            bad = bad.drop(t.index)
+    for row in bad.itertuples():
+        unit = f" [{row.unit}]" if row.unit else ""
+        lines.append(
+            f"{row.sweep}/{row.run} {row.threshold}{unit}: {_short(row.reference) or '(none)'} → "
+            f"{_short(row.value) or '(none)'} ({row.tolerance})"
+        )
+    return lines
+
+
+def changelog_entry(changes: dict, message: str, version: str, date: str) -> str:
+    """A changelog entry (Markdown list item): date, code version, reason, and per table
+    every threshold that moved beyond its tolerance (`changes`: table name → `moved` lines)."""
+    lines = [f"- {date}, {version}: {message}"]
+    for name, items in changes.items():
+        if items is None:
+            lines.append(f"  - {name}: new reference")
+        elif not items:
+            lines.append(f"  - {name}: no threshold moved beyond its tolerance")
+        else:
+            lines.append(f"  - {name}: {len(items)} beyond tolerance or changed (old → new):")
+            lines += [f"    - {item}" for item in items]
+    return "\n".join(lines) + "\n"
+
+
+def update_reference(pairs, section: dict, changelog, message: str, version: str, date: str | None = None) -> dict:
+    """Make new threshold tables the references, recording what moved (`make reference`).
+
+    `pairs`: (new table, reference table) CSV paths. Each new table is compared with
+    its reference first (the tolerances of the config's regression `section`); an
+    entry naming every threshold beyond its tolerance, old → new (`moved`), is
+    appended to `changelog`, and each new table is copied over its reference.
+    Returns {reference file name: moved lines (None for a reference that did not exist)}.
+    """
+    if not message or not message.strip():
+        raise ValueError("a reference is regenerated for a reason: give a message")
+    spec = Spec.from_config(section)
+    changes = {}
+    for new, reference in pairs:
+        new, reference = Path(new), Path(reference)
+        if reference.exists():
+            changes[reference.name] = moved(compare(read_table(new), read_table(reference), spec))
+        else:
+            changes[reference.name] = None
+    entry = changelog_entry(changes, message.strip(), version, date or datetime.date.today().isoformat())
+    for new, reference in pairs:
+        Path(reference).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(new, reference)
+    with open(changelog, "a") as f:
+        f.write(entry)
+    return changes
+
+
+def dirty_paths(root, exclude=("results/",)) -> list:
+    """`git status --porcelain` lines of the tree at `root` (changed, staged or untracked
+    files) outside the directories `exclude`; empty for a committed tree."""
+    out = subprocess.run(
+        ["git", "status", "--porcelain", "--untracked-files=all"], cwd=root, capture_output=True, text=True, check=True
+    ).stdout
+    paths = []
+    for line in out.splitlines():
+        path = line[3:].split(" -> ")[-1].strip('"')
+        if not any(path == d.rstrip("/") or path.startswith(d) for d in exclude):
+            paths.append(line)
+    return paths
 
 
 def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:

@@ -2,11 +2,15 @@
 
 Algorithms (each tested on synthetic curves in tests/test_analysis.py):
 
-- Fréedericksz transition, from θ(φ) with initial angle θ0 and target 90°:
-  onset where θ - θ0 first exceeds `onset_fraction` (5 %) of 90° - θ0;
-  mid-transition where θ first reaches (θ0 + 90°)/2; completion where it first
-  reaches θ0 + `complete_fraction` (95 %) of 90° - θ0. Crossings are linearly
-  interpolated between recorded steps; NaN if never reached.
+- Fréedericksz transition, from θ(φ) with initial angle θ0: the director turns
+  toward the field (along y), and since n and -n are one director the target is
+  the field direction nearest θ0, θt = 90° + k·180° (θ0 = 120° turns down to
+  90°, θ0 = -30° to -90°; `field_direction`). With the span θt - θ0 (signed):
+  onset where (θ - θ0)/span first reaches `onset_fraction` (5 %),
+  mid-transition 1/2, completion `complete_fraction` (95 %). Crossings are
+  linearly interpolated between recorded steps; NaN if never reached, and when
+  θ0 is already along the field (span 0). Where θ0 is perpendicular to it (0°,
+  ±180°: both directions are as near) the span's sign is the one the curve turns.
 - Buckling critical voltage, from a response r(φ) (the mid-line amplitude
   max|u_y|): the abrupt change of slope, i.e. the start of the contiguous
   range of slopes above 20 % of the steepest slope of the jump.
@@ -19,6 +23,8 @@ Algorithms (each tested on synthetic curves in tests/test_analysis.py):
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -36,14 +42,28 @@ def first_crossing(x, y, level):
     return float(x0 + (level - y0) * (x1 - x0) / (y1 - y0))
 
 
+def field_direction(theta0):
+    """The field direction (90° + k·180°) nearest the director angle θ0 [deg]; where
+    two are equally near (θ0 = 0°, ±180°), the one above θ0."""
+    return 90.0 + 180.0 * math.floor((theta0 - 90.0) / 180.0 + 0.5)
+
+
 def freedericksz_thresholds(phi, theta, theta0, onset_fraction=0.05, complete_fraction=0.95):
-    """Onset, mid-transition and completion voltages (units of `phi`) from θ(φ) [deg]."""
-    span = 90.0 - theta0
+    """Onset, mid-transition and completion voltages (units of `phi`) from θ(φ) [deg],
+    as fractions of the turn from θ0 to the nearest field direction (module text)."""
     dtheta = np.asarray(theta, float) - theta0
+    span = field_direction(theta0) - theta0
+    if abs(abs(span) - 90.0) < 1e-9 and dtheta.size:
+        # θ0 perpendicular to the field: it turns either way, the curve says which
+        span = math.copysign(90.0, dtheta[np.argmax(np.abs(dtheta))])
+    if abs(span) < 1e-9:
+        nan = float("nan")
+        return {"onset": nan, "mid": nan, "complete": nan}
+    progress = dtheta / span
     return {
-        "onset": first_crossing(phi, dtheta, onset_fraction * span),
-        "mid": first_crossing(phi, dtheta, 0.5 * span),
-        "complete": first_crossing(phi, dtheta, complete_fraction * span),
+        "onset": first_crossing(phi, progress, onset_fraction),
+        "mid": first_crossing(phi, progress, 0.5),
+        "complete": first_crossing(phi, progress, complete_fraction),
     }
 
 

@@ -26,12 +26,37 @@ if _problem:
 # the one the checks below import (PROJECT).
 LCE = f"{shlex.quote(sys.executable)} -m lce_core.cli"
 MPI = mpi_launcher(sys.executable)
-if MPI is None and "mpi" not in workflow.resource_settings.overwrite_resources.get("simulate", {}):
+if (
+    MPI is None
+    and config["ranks"] > 1
+    and "mpi" not in workflow.resource_settings.overwrite_resources.get("simulate", {})
+):
     raise WorkflowError(
         f"no MPI launcher: no mpiexec next to {sys.executable} or on PATH; install the "
         "project into this environment (make setup) or name one with "
         "--set-resources simulate:mpi=..."
     )
+
+
+def launch(wildcards, resources):
+    """The start of a simulation's command line: `<mpi> -n <tasks>` for a job that has an
+    `mpi` resource (its MPI launcher: mpiexec here, srun in profiles/slurm); a job of one
+    rank has none and runs the interpreter itself, an MPI world of its own (MPICH's
+    singleton), with PMI_FD unset: inside a Slurm job step of one task that srun
+    started with PMI-2 (MpiDefault=pmi2), PMI_FD names a descriptor of the step that
+    Snakemake's shell does not pass on, and MPI_Init would abort on it."""
+    if "mpi" in resources.keys():
+        return f"{resources.mpi} -n {resources.tasks}"
+    if resources.tasks > 1:
+        # profiles/slurm names srun for a job of more than one thread (threads = ranks,
+        # scaled down to --cores): a run of several ranks would run as one
+        raise WorkflowError(
+            f"simulate {wildcards.sweep}/{wildcards.run}: {resources.tasks} ranks but no MPI "
+            "launcher (resource mpi); with profiles/slurm give --cores 2 or more (profiles/default "
+            "has 2), as --cores scales each job's threads (its ranks) down"
+        )
+    return "env -u PMI_FD"
+
 
 RES = config["results"]
 SWEEPS = config["sweeps"]

@@ -1,6 +1,9 @@
 # One dolfinx simulation per run. A diverged or failed run still ends the job
 # successfully with its partial history and status (`--record-only`): it is data.
 # A job killed part-way resumes from its checkpoint when it runs again (`--resume`).
+# A run of more than one rank starts under the `mpi` resource, its MPI launcher
+# (mpiexec next to the interpreter; srun in profiles/slurm); a run of one rank
+# declares none, so the Slurm plugin submits it as a job of one task.
 # The run also writes snapshots.nc (deformed shapes for the snapshot panels),
 # but only a serial run with output.fields on does: touch() makes every job
 # leave one, empty where the run wrote none, so the output is always there and
@@ -19,7 +22,8 @@ rule simulate:
         "../envs/lce.yaml"
     threads: config["ranks"]
     resources:
-        mpi=shlex.quote(MPI or "mpiexec"),  # profiles/slurm sets srun
+        # the MPI launcher, for more than one rank only (profiles/slurm: srun; see launch)
+        mpi=shlex.quote(MPI or "mpiexec") if config["ranks"] > 1 else None,
         tasks=config["ranks"],
         mem_mb=2000,
         runtime=120,
@@ -28,8 +32,9 @@ rule simulate:
         sets=lambda w: " ".join(shlex.quote(a) for a in overrides_args(RUNS[w.sweep][w.run]["overrides"])),
         outdir=lambda w, output: str(Path(output.history).parent),
         lce=LCE,
+        launch=launch,
     message:
         "simulate {wildcards.sweep}/{wildcards.run} on {resources.tasks} rank(s)"
     shell:
-        "OMP_NUM_THREADS=1 {resources.mpi} -n {resources.tasks} {params.lce} run {params.case} "
+        "OMP_NUM_THREADS=1 {params.launch} {params.lce} run {params.case} "
         "--out {params.outdir} {params.sets} --record-only --resume > {log} 2>&1"
