@@ -3,7 +3,7 @@
 The equilibrium equations E.1-E.4 are the first variation of one functional
 Π = ∫ [ψ_eq + ψ_anis + ψ_Frank + Ω + ψ_vol,mixed] (electric enthalpy Ω with φ
 as unknown). Added to it: the Maxwell branches' stress Σ S_i and condensed
-tangent Σ A_i from quadrature-point data (`lce_core.viscous`), the inertia
+tangent Σ A_i from quadrature-point data (`lce_core.fem.branches`), the inertia
 ρ·a (Newmark), the Kelvin-Voigt stress ∂Φ/∂Ḟ (eq 53) and the director
 rotational viscosity γ1 θ̇ (a regularisation beyond the paper), the last two
 as rate derivatives of dissipation potentials.

@@ -3,11 +3,11 @@
 `LCESolver` assembles the parts and is the API cases, the runner, the
 stability analysis and the tests use:
 
-- `MixedState` (`lce_core.state`): the unknowns, the committed step, Newmark;
-- `Forms` (`lce_core.forms`): the residual and tangent from `MaterialModel`;
-- `ViscousBranches` (`lce_core.viscous`): the Maxwell branches at the points;
-- `NewtonSolver` (`lce_core.newton`): SNES with the pointwise update inside;
-- `Observables` (`lce_core.observables`): probes, energies, min J, reactions;
+- `MixedState` (`lce_core.fem.state`): the unknowns, the committed step, Newmark;
+- `Forms` (`lce_core.fem.forms`): the residual and tangent from `MaterialModel`;
+- `ViscousBranches` (`lce_core.fem.branches`): the Maxwell branches at the points;
+- `NewtonSolver` (`lce_core.solve.newton`): SNES with the pointwise update inside;
+- `Observables` (`lce_core.fem.observables`): probes, energies, min J, reactions;
 
 and owns the step transaction: `try_step` (predict, solve, commit or undo),
 `save_state` / `restore_state`.
