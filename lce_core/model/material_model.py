@@ -2,7 +2,7 @@
 
 `MaterialModel` gives every energy and dissipation potential of the paper's
 model from the kinematics; the finite-element forms (`lce_core.fem.forms`) and
-the material-point driver (`lce_core.material_point`) take their stresses,
+the material-point driver (`lce_core.calibrate.material_point`) take their stresses,
 torques and tangents from it by differentiation. The Maxwell branches run a
 closed-form C version of `branch_energy` (`lce_core/model/branches.c`, for speed),
 which tests/test_viscous.py holds to this one with its first and second
