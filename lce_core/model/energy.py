@@ -2,7 +2,7 @@
 
 Each function is one term of ψ_R written in the kinematic quantities; stresses,
 director torques and the electric displacement follow by differentiation
-(see `lce_core.closed_forms` for Appendix C, which the tests hold these
+(see `tests/closed_forms.py` for Appendix C, which the tests hold these
 against). Arguments are UFL expressions, so the same code serves the global
 weak form, quadrature-point kernels and the material-point driver.
 """
