@@ -123,19 +123,26 @@ class LCESolver:
             self.viscous.set_g(self.qd.evaluate(self.forms.g_expr))
             self.viscous.update(branch_dt)  # from Fv_n, the same F
         self.viscous.assemble_tangent()
-        c = self.constants
-        saved = {k: float(getattr(c, k).value) for k in RATE_CONSTANTS}
         try:
-            for k in saved:
-                getattr(c, k).value = 0.0
+            self._assemble_jacobian(A, {k: 0.0 for k in RATE_CONSTANTS})
+        finally:
+            if saved_branches is not None:
+                self.viscous.restore_state(saved_branches)
+
+    def _assemble_jacobian(self, A, constants: dict):
+        """The Newton tangent into A with the Constants named in `constants` set to those
+        values for the assembly only (then restored)."""
+        c = self.constants
+        saved = {k: float(getattr(c, k).value) for k in constants}
+        try:
+            for k, v in constants.items():
+                getattr(c, k).value = v
             A.zeroEntries()
             fem_petsc.assemble_matrix(A, self.forms.jacobian, bcs=self.bcs)
             A.assemble()
         finally:
             for k, v in saved.items():
                 getattr(c, k).value = v
-            if saved_branches is not None:
-                self.viscous.restore_state(saved_branches)
 
     def assemble_rate_operator(self, A, s: float):
         """The rate operator 𝒦(s) at the committed state into A (docs/stability.md):
@@ -150,9 +157,8 @@ class LCESolver:
         s = inf: the instantaneous operator, branches glassy (Δt = 0) and no rate
         terms. The pointwise state is left as it was.
         """
-        v, c = self.viscous, self.constants
+        v = self.viscous
         saved_tangent, saved_g = v.tangent.x.array.copy(), v.g
-        saved = {k: float(getattr(c, k).value) for k in RATE_CONSTANTS}
         saved_dt = float(self.dt.value)
         instantaneous = s == float("inf")
         try:
@@ -160,17 +166,12 @@ class LCESolver:
             v.set_g(self.qd.evaluate(self.forms.g_expr))
             v.linearise_committed(0.0 if instantaneous else 1.0 / s)
             if instantaneous:
-                for k in saved:
-                    getattr(c, k).value = 0.0
+                constants = {k: 0.0 for k in RATE_CONSTANTS}
             else:
                 self.dt.value = 1.0 / s
-                c.rho.value = saved["rho"] * self.case.numerics["newmark_beta"]
-            A.zeroEntries()
-            fem_petsc.assemble_matrix(A, self.forms.jacobian, bcs=self.bcs)
-            A.assemble()
+                constants = {"rho": float(self.constants.rho.value) * self.case.numerics["newmark_beta"]}
+            self._assemble_jacobian(A, constants)
         finally:
-            for k, val in saved.items():
-                getattr(c, k).value = val
             self.dt.value = saved_dt
             v.tangent.x.array[:] = saved_tangent
             v.g = saved_g
