@@ -174,35 +174,34 @@ def test_a_perturbed_reference_fails_naming_each_change(which, spec):
     assert len(lines) == len(expected) + 1
 
 
+def _table_shifted(ref, spec, factor):
+    """A copy of `ref` with every element of every non-exact threshold moved by `factor`
+    times its bound, and how many cells moved."""
+    new, moved = ref.copy(), 0
+    for column in rg.threshold_columns(ref, ref, spec):
+        tol = spec.tolerance(column)
+        if tol.exact:
+            continue
+        for i in new.index[new[column] != ""]:
+            new.loc[i, column] = ";".join(
+                repr(float(v) + factor * _bound(tol, float(v))) for v in ref.loc[i, column].split(";")
+            )
+            moved += 1
+    return new, moved
+
+
 @pytest.mark.parametrize("which", sorted(REFERENCES))
 def test_every_threshold_moved_within_its_tolerance_passes(which, spec):
     """Each numeric threshold of every run moved by 0.6 of what its tolerance allows (an
     exact one not at all): no failure. Together with the test above, the tolerances bite
     between 0.6 and 1.5 times their bounds, and at no other threshold."""
     ref = rg.read_table(REFERENCES[which])
-    new = ref.copy()
-    moved = 0
-    for column in rg.threshold_columns(ref, ref, spec):
-        tol = spec.tolerance(column)
-        if tol.exact:
-            continue
-        for i in new.index[new[column] != ""]:
-            new.loc[i, column] = ";".join(
-                repr(float(v) + 0.6 * _bound(tol, float(v))) for v in new.loc[i, column].split(";")
-            )
-            moved += 1
+    new, moved = _table_shifted(ref, spec, 0.6)
     assert moved > len(ref)
     table = rg.compare(new, ref, spec)
     assert rg.failures(table) == []
     # and 1.5 times the bound fails every one of them
-    for column in rg.threshold_columns(ref, ref, spec):
-        tol = spec.tolerance(column)
-        if tol.exact:
-            continue
-        for i in new.index[new[column] != ""]:
-            new.loc[i, column] = ";".join(
-                repr(float(v) + 1.5 * _bound(tol, float(v))) for v in ref.loc[i, column].split(";")
-            )
+    new, _ = _table_shifted(ref, spec, 1.5)
     assert (~rg.compare(new, ref, spec)["ok"]).sum() == moved
 
 
