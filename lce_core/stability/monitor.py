@@ -195,8 +195,7 @@ class StabilityMonitor:
         last, self._growth = self._growth, self._assess_growth(self._growth)
         if self._before is None:
             return
-        after = self.solver.save_state()
-        located = False
+        after = None  # the accepted state, copied only when a bisection will move the solver
         for name, k, an in (("onset", 0, self.growth.relaxed), ("instantaneous", 1, self.growth.instantaneous)):
             if getattr(self, name) is not None or name in self.growth_unresolved or self._growth[k] <= last[k]:
                 continue
@@ -208,9 +207,10 @@ class StabilityMonitor:
                     self.growth_unresolved[name] = int(self._growth[k])
                 continue
             t0 = time.perf_counter()
+            after = after or self.solver.save_state()
             cp, _ = locate_critical(self.solver, an, self._before, after, last[k], self.rtol, self.log)
+            self.solver.restore_state(after)
             self.bisection_time += time.perf_counter() - t0
-            located = True
             if cp.instability == "director-fold":  # the new mode is a fold: keep looking
                 self.growth_folds.setdefault(name, cp.load)
                 continue
@@ -219,10 +219,8 @@ class StabilityMonitor:
                 f"  growth: {name} at {self._load_label(cp.load)} (bracket {self._load_label(cp.bracket[0])}"
                 f" - {self._load_label(cp.bracket[1])}): {cp.instability}, mode {cp.mode}"
             )
-        if located:
-            self.solver.restore_state(after)
-            if np.all(np.isnan(self._growth[2])):
-                self._growth = self._assess_growth(None)  # the located point's state: rates from here on
+        if after is not None and np.all(np.isnan(self._growth[2])):
+            self._growth = self._assess_growth(None)  # the located point's state: rates from here on
 
     def _repeated_fold(self, a: Assessment) -> bool:
         """A rise of the count after the first director fold is listed at its step without
