@@ -45,9 +45,10 @@ sweeps:
     set: {numerics.stability: inertia}
     grid: {loading.rate: [10.0, 1.0, 0.1, 0.01]}
   fig16_rate:
-    # with growth rates of the two fastest modes (docs/stability.md, the rate operator)
+    # with growth rates of the two fastest modes (docs/stability.md, the rate operator),
+    # on the nominal steps (growth-resolving steps would multiply them past the buckle)
     case: config/cases/buckling-mode2.yaml
-    set: {numerics.growth_rates: true}
+    set: {numerics.growth_rates: true, numerics.growth_step_fraction: 0.0}
     grid: {loading.rate: [10.0, 1.0, 0.1, 0.01]}
   mode_map:
     # electrode placement and mode selection: ramp rate × y_e × Lx/Ly (140 × 10 mesh).

@@ -184,6 +184,7 @@ def test_a_run_records_onset_before_the_step_resolution_crossing_before_the_inst
         "loading.strain_rate": RATE,
         "material.branches": [{"mu": 0.7e6, "tau": TAU}],
         "numerics.growth_rates": True,
+        "numerics.growth_step_fraction": 0.0,  # the nominal steps: what is compared is the analysis
     }
     code, status = run_case(load_case(CASE, over), tmp_path, write_fields=False)
     assert code == EXIT_OK, status
@@ -250,6 +251,7 @@ def test_onset_and_instantaneous_points_do_not_move_with_the_step_count_the_step
             "loading.strain_rate": RATE,
             "material.branches": [{"mu": 0.7e6, "tau": 0.5}],
             "numerics.growth_rates": True,
+            "numerics.growth_step_fraction": 0.0,  # the nominal steps: what is compared is the analysis
         }
         out = tmp_path / str(steps)
         code, status = run_case(load_case(CASE, over), out, write_fields=False)
@@ -263,3 +265,46 @@ def test_onset_and_instantaneous_points_do_not_move_with_the_step_count_the_step
     assert fine["onset"] == pytest.approx(coarse["onset"], rel=3e-3)  # the bisection's tolerance
     assert fine["instantaneous"] == pytest.approx(coarse["instantaneous"], rel=3e-3)
     assert coarse["onset"] < coarse["step_resolution"] < coarse["instantaneous"]
+
+
+MONOTONE_CASES = {
+    "freedericksz-published.yaml": {"geometry.nx": 20, "geometry.ny": 2},
+    "bending-published.yaml": {"geometry.nx": 20, "geometry.ny": 2},
+    "buckling-published.yaml": {"geometry.nx": 40, "geometry.ny": 4},
+    "uniaxial-paper.yaml": {"geometry.nx": 10, "geometry.ny": 2, "loading.stretch_max": 2.0},
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(MONOTONE_CASES))
+def test_every_case_type_stiffens_with_s_above_its_branches_rates(name):
+    """Sixty per cent up each case type's ramp (branches prestressed, partly relaxed),
+    sym 𝒦(s) stiffens with s from 10/τ_min on, where each branch's committed stress
+    relaxes slower than the perturbation grows: the count never rises and the lowest
+    eigenvalue never falls, and the relaxed operator K_eq is softer than all of them.
+    (Below that the frozen branch stress makes 𝒦(s) non-monotone: docs/stability.md.)"""
+    over = dict(MONOTONE_CASES[name], **{"loading.steps": 40})
+    case = load_case(f"config/cases/{name}", over)
+    solver = LCESolver(case, comm=MPI.COMM_SELF)
+    dt = case.duration / 40
+    solver.update_constitutive(dt)
+    target, h = 0.6 * case.duration, dt
+    while solver.t < target * (1 - 1e-12):
+        if solver.try_step(min(h, target - solver.t)) is None:
+            h /= 2.0
+            assert h > dt / 256
+    growth = GrowthAnalysis(solver)
+    tau_min = min(tau for _, tau in solver.constants.branches)
+    relaxed = growth.relaxed.assess(eigen=False).unstable_count
+    counts, lowest = [], []
+    for s in np.logspace(math.log10(10.0 / tau_min), 8.0, 6):
+        growth._rate.tangent.s = s
+        a = growth._rate.assess(eigen=True)
+        counts.append(a.unstable_count)
+        lowest.append(a.values[0])
+    assert all(a >= b for a, b in zip(counts, counts[1:]))
+    assert relaxed >= counts[0]
+    stable = [lam for n, lam in zip(counts, lowest) if n == 0]  # then the nearest zero is the lowest
+    assert len(stable) >= 2
+    assert all(b >= a * (1 - 1e-9) for a, b in zip(stable, stable[1:]))
+    assert stable[-1] > stable[0]

@@ -38,6 +38,24 @@ def test_the_step_grows_back_after_easy_steps_but_never_past_the_nominal_one():
     assert c.finished(1.0) and not c.finished(0.95)
 
 
+def test_a_growing_mode_caps_the_step_at_a_fraction_of_its_e_folding_time():
+    c = StepController(duration=1.0, dt_nominal=0.1, max_cuts=8, grow_after=2)
+    c.limit_growth(50.0, 0.2)  # e-folding time 20 ms: steps of 4 ms
+    assert c.proposal(0.0) == pytest.approx(0.004)
+    c.limit_growth(1000.0, 0.2)  # 0.2 ms is below the floor nominal/2^8
+    assert c.proposal(0.0) == pytest.approx(0.1 / 256)
+    for nothing_grows in (math.nan, 0.0, math.inf):  # inf: no step resolves it
+        c.limit_growth(nothing_grows, 0.2)
+        assert c.proposal(0.0) == pytest.approx(0.1)
+    c.limit_growth(50.0, 0.0)  # fraction 0: off
+    assert c.proposal(0.0) == pytest.approx(0.1)
+    c.limit_growth(50.0, 0.2)
+    saved = c.checkpoint_state()
+    fresh = StepController(duration=1.0, dt_nominal=0.1, max_cuts=8, grow_after=2)
+    fresh.restore_checkpoint(saved)
+    assert fresh.proposal(0.0) == pytest.approx(0.004)
+
+
 def test_error_control_rejects_inaccurate_steps_and_sizes_the_next_from_the_estimate():
     c = StepController(duration=10.0, dt_nominal=1.0, max_cuts=10, grow_after=3, tolerance=1e-3, dt_max=4.0)
     assert c.too_inaccurate(0.0, 1.0, 5e-4) is None

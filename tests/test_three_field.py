@@ -59,7 +59,15 @@ def _by_coordinates(V, values, bs=1):
 def _field(s, which, w=None):
     arr = (s.state.w if w is None else w).x.array
     if which == "u":
-        return _by_coordinates(s.Vu, arr[s.u_map], 2)
+        # on plain P2 nodes: three-field triangles enrich u with the cubic bubble, whose
+        # dof (the value at the centroid) two-field has not
+        msh = s.Vu.mesh
+        P2 = fem.functionspace(msh, ("Lagrange", 2, (2,)))
+        u = fem.Function(s.Vu)
+        u.x.array[:] = arr[s.u_map]
+        on_p2 = fem.Function(P2)
+        on_p2.interpolate(u)
+        return _by_coordinates(P2, on_p2.x.array, 2)
     dofs = {"theta": s.theta_map, "phi": s.state.phi_map}[which]
     return _by_coordinates(s.V1, arr[dofs])
 

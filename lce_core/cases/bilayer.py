@@ -13,6 +13,7 @@ import numpy as np
 from lce_core.cases import tables
 from lce_core.cases import thresholds as th
 from lce_core.cases.base import Fix, Setup, director_thresholds, on_x, on_y
+from lce_core.cases.visibility import visibility_thresholds
 
 
 def electrode_row(ny: int, electrode_height: float) -> int:
@@ -140,6 +141,7 @@ class Buckling(Bilayer):
         out["mode_coefficients"] = ";".join(f"{c:.3f}" for c in coef)
         Ly = ds.attrs["param_geometry_Lx"] / ds.attrs["param_geometry_aspect_ratio"]
         out["max_deflection_over_Ly"] = float(amp[-1] / Ly)
+        out.update(visibility_thresholds(ds, load))
         return out
 
     def midline_x(self):

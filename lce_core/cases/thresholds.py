@@ -15,9 +15,12 @@ Algorithms (each tested on synthetic curves in tests/test_analysis.py):
   max|u_y|): the abrupt change of slope, i.e. the start of the contiguous
   range of slopes above 20 % of the steepest slope of the jump.
 - Buckling mode: the mid-line deflection w(x) of a clamped-clamped beam is
-  projected on the clamped-clamped beam eigenmodes (Euler-Bernoulli); the mode
-  number is the one with the largest normalized coefficient, taken at the
-  first step where the amplitude reaches half its maximum (the formed buckle).
+  projected on the first eight clamped-clamped beam eigenmodes (Euler-Bernoulli;
+  fewer where the sampling has under four points a half-wave); the mode number
+  is the one whose squared normalized coefficient (its share of ||w||^2) is at
+  least 0.8, else MIXED_MODE (-3): no single mode describes w. Post hoc it is
+  taken at the first step where the amplitude reaches half its maximum (the
+  formed buckle).
 - Bending reversals: voltages where the tip rotation changes direction, i.e.
   interior extrema of rotation(φ) whose swing on both sides exceeds `min_swing`.
 """
@@ -83,30 +86,78 @@ def slope_change(phi, response, fraction=0.2):
     return float(phi[j])
 
 
-_BETA_L = np.array([4.730040745, 7.853204624, 10.995607838, 14.137165491, 17.278759657])
+MODE_SHAPES = 8  # clamped-clamped shapes a deflection is projected on (fewer where the sampling is coarse)
+REPORTED_COEFFICIENTS = 4  # coefficients returned: tables and attributes compare them element by element
+SINGLE_MODE_SHARE = 0.8  # one shape carrying this share of ||w||^2 gives the mode number
+SAMPLES_PER_HALF_WAVE = 4  # a shape is resolved by the sampling when it has this many samples per half-wave
+MIXED_MODE = -3  # mode "number" of a deflection no single clamped-clamped shape dominates
+
+
+def clamped_roots(n_modes):
+    """β_n L, n = 1..n_modes: the roots of cos βL cosh βL = 1 (βL > 0), by Newton from the
+    asymptote (n + 1/2)π, which is within 1.8e-2 of the first root and 3e-9 of the sixth."""
+    roots = []
+    for n in range(1, n_modes + 1):
+        b = (n + 0.5) * math.pi
+        for _ in range(50):
+            # cos b - 1/cosh b: the same roots, without cosh b's overflow of the product
+            step = (math.cos(b) - 1.0 / math.cosh(b)) / (-math.sin(b) + math.tanh(b) / math.cosh(b))
+            b -= step
+            if abs(step) < 1e-14 * b:
+                break
+        roots.append(b)
+    return np.array(roots)
 
 
 def clamped_modes(x, length, n_modes=4):
     """Clamped-clamped Euler-Bernoulli beam eigenmodes sampled at x (n_modes, len(x))."""
     s = np.asarray(x, float) / length
     modes = []
-    for bl in _BETA_L[:n_modes]:
-        sigma = (np.cosh(bl) - np.cos(bl)) / (np.sinh(bl) - np.sin(bl))
+    for bl in clamped_roots(n_modes):
+        # cosh z - cos z - σ (sinh z - sin z) with σ = (cosh βL - cos βL)/(sinh βL - sin βL)
+        # written as e^-z + (1 - σ) sinh z - cos z + σ sin z: cosh z - σ sinh z cancels
+        # to ~e^-z from values ~e^βL/2 (βL = 26.7 at n = 8 would lose 11 digits)
+        one_minus_sigma = (math.cos(bl) - math.sin(bl) - math.exp(-bl)) / (math.sinh(bl) - math.sin(bl))
+        sigma = 1.0 - one_minus_sigma
         z = bl * s
-        modes.append(np.cosh(z) - np.cos(z) - sigma * (np.sinh(z) - np.sin(z)))
+        modes.append(np.exp(-z) + one_minus_sigma * np.sinh(z) - np.cos(z) + sigma * np.sin(z))
     return np.array(modes)
 
 
-def buckling_mode(x, w, n_modes=4):
-    """Mode number (1-based) and normalized coefficients of w(x) on clamped-clamped modes."""
+def resolved_modes(n_samples, n_modes=MODE_SHAPES):
+    """How many of the first n_modes clamped-clamped shapes n_samples evenly spaced points
+    resolve: shape n has half-waves of about L/(n + 1/2), each to carry
+    SAMPLES_PER_HALF_WAVE samples (four times the Nyquist rate: the sampled extrema
+    within 8 % of the shape's, so a mode number is not read from an aliased shape);
+    at least one."""
+    n = int((n_samples - 1) / SAMPLES_PER_HALF_WAVE - 0.5)
+    return max(1, min(n_modes, n))
+
+
+def buckling_mode(x, w, n_modes=MODE_SHAPES, n_reported=REPORTED_COEFFICIENTS):
+    """Mode number (1-based) of w(x) on clamped-clamped modes, and its normalized coefficients.
+
+    w is projected on the first n_modes shapes the sampling resolves
+    (`resolved_modes`); coefficient k is (w, m_k)/(||w|| ||m_k||), so its square is
+    the share of ||w||^2 in shape k. The mode number is the shape with the largest
+    share if that share is at least SINGLE_MODE_SHARE, else MIXED_MODE (no single
+    mode describes w); 0 if w vanishes. Returned coefficients: the first n_reported
+    (NaN for shapes not resolved), a fixed length whatever the sampling.
+    """
     x, w = np.asarray(x, float), np.asarray(w, float)
+    coef = np.full(n_reported, np.nan)
     if not np.any(np.abs(w) > 0):
-        return 0, np.zeros(n_modes)
+        coef[:] = 0.0
+        return 0, coef
     length = x[-1] - x[0]
-    modes = clamped_modes(x - x[0], length, n_modes)
-    coef = np.array([np.trapezoid(w * m, x) / np.sqrt(np.trapezoid(m * m, x)) for m in modes])
-    coef /= np.sqrt(np.trapezoid(w * w, x))
-    return int(np.argmax(np.abs(coef)) + 1), coef
+    modes = clamped_modes(x - x[0], length, resolved_modes(x.size, n_modes))
+    c = np.array([np.trapezoid(w * m, x) / np.sqrt(np.trapezoid(m * m, x)) for m in modes])
+    c /= np.sqrt(np.trapezoid(w * w, x))
+    k = min(n_reported, c.size)
+    coef[:k] = c[:k]
+    best = int(np.argmax(c**2))
+    mode = best + 1 if c[best] ** 2 >= SINGLE_MODE_SHARE else MIXED_MODE
+    return mode, coef
 
 
 def direction_changes(phi, rotation, min_swing=1.0):

@@ -19,6 +19,11 @@ value, gradient and Hessian of the branch energy per unit modulus ψ̂(Fe, θ)
 (`lce_core.model.branch_kernel`: branches.c and its binding). This module keeps
 the branch state at the quadrature points and hands it to that kernel.
 
+The cross-linking director of a director imperfection, n0 = n(θ0 + δθ0(x)),
+reaches the kernel as g does: δθ0 evaluated at the same quadrature points
+(once, it does not change), so every branch sees the n0 of the equilibrium
+branch at each point and the reference state stays stress-free.
+
 Sign: eq 71 prints -ḡ0 K̄0 inside the bracket, eq 75 and E.5 print +ḡ0 K̄0.
 Writing Ḟv = (1/η) M Fv with M = Feᵀ ∂ψ/∂Fe (eqs 44, 52, 70) and P = ∂ψ/∂Fe
 from C.6 gives Ḟv = (1/τ) Fv^{-T} Fᵀ [+ḡ0 K̄0 - ...] F^{-T} Cv: eq 75 is right,
@@ -60,6 +65,7 @@ class ViscousBranches:
         self.nb = len(self.branches)
         # no branches (a purely elastic solid): nothing to build or update
         self.kernel = BranchKernel(consts) if self.nb else None
+        self.texture = self._texture_at_points(qd, getattr(consts, "texture", None)) if self.nb else None
         self.stress = qd.function((NG,), "S_neq")
         self.tangent = qd.function((NG, NG), "A_neq")
         self.psi = qd.function((), "psi_neq")
@@ -67,6 +73,13 @@ class ViscousBranches:
         self.local_iterations = 0  # Σ over updates of the most Newton iterations of any row
         self.local_evaluations = 0  # Σ of the row evaluations
         self.reset()
+
+    @staticmethod
+    def _texture_at_points(qd, texture):
+        """δθ0 (a Function) at the owned quadrature points, C-contiguous for the kernel; None without one."""
+        if texture is None:
+            return None
+        return np.ascontiguousarray(qd.evaluate(qd.expression(texture, None)).reshape(qd.npoints), dtype=np.float64)
 
     def reset(self):
         """Back to the virgin state Fv(i) = I."""
@@ -100,7 +113,7 @@ class ViscousBranches:
         mu, c = self._branch_constants(dt)
         inv_dt = 1.0 / dt if dt > 0 else 0.0
         # Predictor from the last tangent (in the C loop): the local Newton starts O(|Δg|²) off.
-        r = self.kernel.update(mu, c, inv_dt, g, self._g_last, self._dFv_dg, self.Fv_n, self.Fv)
+        r = self.kernel.update(mu, c, inv_dt, g, self._g_last, self._dFv_dg, self.Fv_n, self.Fv, dtheta0=self.texture)
         self.local_evaluations += r.evaluations
         if r.failed:
             # an invalid Fe (det ≤ 0, NaN) stops a row at its first evaluation
@@ -126,7 +139,7 @@ class ViscousBranches:
         if self.kernel is None:
             return
         mu, c = self._branch_constants(self._dt)
-        dFv_dg, A = self.kernel.tangent(mu, c, self._g_last, self.Fv_n, self.Fv)
+        dFv_dg, A = self.kernel.tangent(mu, c, self._g_last, self.Fv_n, self.Fv, dtheta0=self.texture)
         self._dFv_dg = dFv_dg
         self.qd.write(self.tangent, A)
 
@@ -143,7 +156,7 @@ class ViscousBranches:
         if self.kernel is None:
             return
         mu, c = self._branch_constants(dt)
-        _, A = self.kernel.tangent(mu, c, self.g, self.Fv_n, self.Fv_n)
+        _, A = self.kernel.tangent(mu, c, self.g, self.Fv_n, self.Fv_n, dtheta0=self.texture)
         self.qd.write(self.tangent, A)
 
     def commit(self):

@@ -1,6 +1,7 @@
 """The unknowns of one simulation and everything a step changes.
 
-Mixed space: u (degree `numerics.u_degree`, vector), p, θ, φ (degree 1) and, in
+Mixed space: u (degree `numerics.u_degree`, vector; on triangles in three-field
+P2 with the cubic bubble, `displacement_element`), p, θ, φ (degree 1) and, in
 plane stress, F33 (degree 1). With `numerics.formulation: three-field` p is
 discontinuous and a volume ratio J̃ in the same space comes last (see
 `volume_element`). `MixedState` holds the current iterate `w`, the last
@@ -14,13 +15,12 @@ the boundary conditions and the maps of the other fields do not move.
 
 from __future__ import annotations
 
-import math
-
 import basix.ufl
 import numpy as np
 import ufl
 from dolfinx import fem
 
+from lce_core.fem.imperfection import initial_director
 from lce_core.fem.timeint import Newmark
 from lce_core.model.kinematics import deformation_gradient, modified_deformation_gradient
 
@@ -36,17 +36,20 @@ def volume_element(cell):
     classical inf-sup stable pair (Boffi, Brezzi & Fortin, Mixed Finite Element
     Methods, §8.6), and the pressure keeps first-order accuracy. "DG" degree 1
     on a quadrilateral is Q1-disc (4 dofs, with the bilinear XY mode), which is
-    not among the stable pairs with Q2. The bilayer meshes are affine
-    (graded rectangles), where the mapped DPC space is the physical P1.
+    not stable with Q2: one spurious mode, and β_h falls like h (0.30, 0.17,
+    0.087 at h = 1/4, 1/8, 1/16 on the unit square; `lce_core.fem.infsup`).
+    The bilayer meshes are affine (graded rectangles), where the mapped DPC
+    space is the physical P1.
 
-    Triangles: P1-disc as well. With P0 (one value a cell, the stable P2/P0
+    Triangles: P1-disc ("DG" 1), with u in P2 enriched by the cubic bubble
+    (`displacement_element`): the Crouzeix–Raviart pair P2+/P1-disc, stable
+    on every shape-regular mesh. With P0 (one value a cell, the stable P2/P0
     pair) the linear part of det F in a P2 triangle is free of volumetric
     energy, and the bending bilayer collapsed in exactly that mode: a row of
     triangles above the embedded electrode at det F = 0.40 with J̃ = 0.997.
-    P2/P1-disc is not inf-sup stable on every mesh without a cubic bubble in u;
-    here K is finite (K/μ0 = 1000). On the published bending mesh the Fréedericksz
-    thresholds stay within 0.34 % of two-field and θ and the tip rotation within
-    1.6 % up to 3 kV (docs/numerics.md); no converged reference says more yet.
+    Plain P2/P1-disc is not stable: on the 'right'-diagonal meshes of the
+    bilayers it has spurious pressure modes at the corners and β_h = O(h) on
+    the rest (`lce_core.fem.infsup`, tests/test_infsup.py).
 
     A discontinuous p constrains J cell by cell: with J̃ in the same space the
     constraint ∫ δp (J - J̃) = 0 makes J̃ the cell-wise L² projection of J, and
@@ -59,6 +62,30 @@ def volume_element(cell):
     raise ValueError(f"three-field formulation: no pressure space for cell {cell}")
 
 
+def displacement_element(cell, degree, three_field):
+    """The vector element of u: Lagrange of `degree`, or on triangles in the
+    three-field formulation at degree 2, P2 ⊕ cubic bubble (P2+).
+
+    P2+/P1-disc is the Crouzeix–Raviart element (RAIRO Anal. Numér. R-3 (1973)
+    33–75; Boffi, Brezzi & Fortin, ch. 8): write q = q0 + q1, q0 the cell
+    means; P2 controls q0 (P2/P0 is stable) and the bubble b = λ1λ2λ3
+    controls q1, since v = b ∇q1 on a cell gives ∫ q1 div v = -∫ b |∇q1|².
+    The pair is inf-sup stable with β_h bounded below as h → 0 (0.387 on
+    the unit square's 'right' meshes at every h). basix's bubble dof is the value at
+    the centroid, so every u dof is a displacement at a point (the P2 nodes
+    and the centroids): dof coordinates, nodal maps and interpolation to
+    Lagrange spaces behave as for P2. Degree ≥ 3 contains the cubic bubble
+    already (P3/P1-disc ⊃ P2+/P1-disc); quadrilaterals keep Q2 (Q2/P1-disc is
+    stable, `volume_element`).
+    """
+    if three_field and cell == basix.CellType.triangle and degree == 2:
+        scalar = basix.ufl.enriched_element(
+            [basix.ufl.element("Lagrange", cell, 2), basix.ufl.element("Bubble", cell, 3)]
+        )
+        return basix.ufl.blocked_element(scalar, shape=(2,))
+    return basix.ufl.element("Lagrange", cell, degree, shape=(2,))
+
+
 class MixedState:
     def __init__(self, msh, case, plane_stress: bool):
         num = case.numerics
@@ -66,7 +93,7 @@ class MixedState:
         self.three_field = num.get("formulation", "two-field") == "three-field"
         self.inertia = bool(num["inertia"])
         cell = msh.basix_cell()
-        Pu = basix.ufl.element("Lagrange", cell, num["u_degree"], shape=(2,))
+        Pu = displacement_element(cell, num["u_degree"], self.three_field)
         P1 = basix.ufl.element("Lagrange", cell, 1)
         Pp = volume_element(cell) if self.three_field else P1
         elements = [Pu, Pp, P1, P1] + ([P1] if plane_stress else []) + ([Pp] if self.three_field else [])
@@ -82,7 +109,8 @@ class MixedState:
         self.a_n = fem.Function(self.Vu)
         self.newmark = Newmark(num["newmark_beta"], num["newmark_gamma"])
         self.rate = None
-        self.w.x.array[self.theta_map] = math.radians(case.material["theta0"])
+        # θ(t = 0) = θ0(x): θ0 plus the texture of a director imperfection, the reference director n0
+        self.w.x.array[self.theta_map] = initial_director(case, self.V1)
         if plane_stress:
             self.w.x.array[self.collapse(4)[1]] = 1.0
         if self.three_field:  # J̃ = 1 (interpolated: the DPC dofs need not be values)
@@ -160,7 +188,9 @@ class MixedState:
         self.w.x.array[:] = self.w_n.x.array
 
     def shift(self, dw):
-        """w ← w + δw on the iterate and its committed copies, so no velocity is created."""
+        """w ← w + δw on the iterate and its committed copies (w_n, whose θ is the θ_n of
+        the director viscosity and the rates; the Newmark u_n), v_n and a_n unchanged:
+        no velocity or acceleration is created."""
         self.w.x.array[:] += dw
         self.w_n.x.array[:] += dw
         self.u_n.x.array[:] += dw[self.u_map]

@@ -145,7 +145,7 @@ def mode_map(ds: xr.Dataset, out, title=""):
                     ax.text(
                         j + 0.5,
                         i + 0.5,
-                        f"{'' if crossed[i, j] else '~'}{kv_shown[i, j]:.2f}",
+                        f"{_mode_name(mode[i, j])}\n{'' if crossed[i, j] else '~'}{kv_shown[i, j]:.2f}",
                         ha="center",
                         va="center",
                         fontsize=8,
@@ -156,7 +156,7 @@ def mode_map(ds: xr.Dataset, out, title=""):
         ax.set_ylabel(AXIS_LABELS["electrode_height"])
         ax.set_title(rf"$L_x/L_y$ = {ratio:g}" if ratio is not None else "", fontsize=9)
     cb = fig.colorbar(mesh, ax=axes[0].tolist(), ticks=range(5))
-    cb.set_label("critical mode (0: none)")
+    cb.set_label("critical mode (0: none or mixed; 4: 4 and above)")
     return write_figure(fig, out, formats=FORMATS, title=title, title_size=9)
 
 
@@ -218,7 +218,14 @@ def growth_rates(datasets: dict, out, title=""):
 
 
 # marker of a growing mode by its label (clamped-clamped mode number; 0 localised, -1 director)
-MODE_MARKERS = {1: "o", 2: "s", 3: "^", 4: "D", 0: "*", -1: "."}
+MODE_MARKERS = {1: "o", 2: "s", 3: "^", 4: "D", 0: "*", -1: ".", -3: "+"}
+
+
+def _mode_name(mode) -> str:
+    """A cell's label: the mode number, "mixed" (-3, no shape carries 80 %), or "" (none)."""
+    if not np.isfinite(mode) or mode == 0:
+        return ""
+    return "mixed" if mode == -3 else f"mode {int(mode)}"
 
 
 def stress_stretch(ds: xr.Dataset, out, title=""):

@@ -20,7 +20,10 @@ on the five block entries:
 
 One C call advances every row by its own Newton iteration and sums the
 branches' stress, energy and dissipation per point; a second one condenses
-the tangent. The scheme is stated in `lce_core.fem.branches`, which keeps the
+the tangent. The cross-linking director n0 = n(θ0) takes θ0 from the
+constants, plus, with a director imperfection, the texture δθ0 at each point
+(`dtheta0`, the values the equilibrium branch sees there); None passes NULL,
+θ0 uniform. The scheme is stated in `lce_core.fem.branches`, which keeps the
 branch state at the quadrature points and calls this kernel.
 """
 
@@ -111,23 +114,32 @@ class BranchKernel:
             k[getattr(self.lib, index)] = float(getattr(self.source, name).value)
         return k
 
-    def energy(self, x) -> np.ndarray:
-        """(ψ̂, ∇ψ̂ (6), ∇²ψ̂ (36)) per row of x = (Fe11, Fe12, Fe21, Fe22, Fe33, θ), (rows, 43)."""
+    def _texture(self, dtheta0, size: int):
+        """δθ0 per point as the kernel's dth0: NULL for None (θ0 uniform)."""
+        return self.ffi.NULL if dtheta0 is None else _doubles(self.ffi, "dtheta0", dtheta0, size)
+
+    def energy(self, x, dtheta0=None) -> np.ndarray:
+        """(ψ̂, ∇ψ̂ (6), ∇²ψ̂ (36)) per row of x = (Fe11, Fe12, Fe21, Fe22, Fe33, θ), (rows, 43);
+        `dtheta0`: the texture δθ0 per row (θ0 = constant + δθ0), None: none."""
         x = np.ascontiguousarray(x, dtype=np.float64).reshape(-1, NG)
         rows = x.shape[0]
         out = np.empty((rows, NE))
         d = functools.partial(_doubles, self.ffi)
         self.lib.branch_energy(
-            rows, d("k", self.constants(), self.lib.NK), d("x", x, rows * NG), d("out", out, rows * NE, True)
-        )
+            rows, d("k", self.constants(), self.lib.NK), self._texture(dtheta0, rows), d("x", x, rows * NG),
+            d("out", out, rows * NE, True),
+        )  # fmt: skip
         return out
 
-    def update(self, mu, c, inv_dt, g, g_last, dFv_dg, Fv_n, Fv, tol=LOCAL_TOL, max_it=LOCAL_MAX_IT) -> Update:
+    def update(
+        self, mu, c, inv_dt, g, g_last, dFv_dg, Fv_n, Fv, tol=LOCAL_TOL, max_it=LOCAL_MAX_IT, dtheta0=None
+    ) -> Update:
         """Backward Euler of every (branch, point) row over one step, to the state g (npts, NG).
 
         Fv (nb, npts, NV) is the start, moved first by the predictor
         dFv_dg (g - g_last) (dFv_dg (nb, npts, NV, NG), from the last `tangent`);
-        Fv_n is the state at the start of the step. The inputs are left as
+        Fv_n is the state at the start of the step; `dtheta0` (npts) the texture
+        of the cross-linking director, None: none. The inputs are left as
         they are: the solution is a new array.
         """
         nb, npts = len(mu), len(g)
@@ -136,25 +148,28 @@ class BranchKernel:
         S, psi, D, stats = np.empty((npts, NG)), np.empty(npts), np.empty(npts), np.empty(3)
         d = functools.partial(_doubles, self.ffi)
         failed = self.lib.branch_update(
-            npts, nb, d("k", self.constants(), self.lib.NK), d("c", c, nb), d("mu", mu, nb), float(inv_dt),
+            npts, nb, d("k", self.constants(), self.lib.NK), self._texture(dtheta0, npts), d("c", c, nb),
+            d("mu", mu, nb), float(inv_dt),
             d("g", g, npts * NG), d("g_last", g_last, npts * NG), d("dFv_dg", dFv_dg, rows * NV * NG),
             d("Fv_n", Fv_n, rows * NV), d("Fv", fv, rows * NV, True), float(tol), int(max_it),
             d("S", S, npts * NG, True), d("psi", psi, npts, True), d("D", D, npts, True), d("stats", stats, 3, True),
         )  # fmt: skip
         return Update(fv, S, psi, D, int(failed), int(stats[0]), int(stats[1]), float(stats[2]))
 
-    def tangent(self, mu, c, g, Fv_n, Fv):
+    def tangent(self, mu, c, g, Fv_n, Fv, dtheta0=None):
         """(dFv/dg (nb, npts, NV, NG), A (npts, NG, NG)) at the state of an update to g.
 
         dFv/dg = -(∂R/∂Fv)^{-1} ∂R/∂g is the next update's predictor and
         A = Σ_b ∂S/∂g + ∂S/∂Fv dFv/dg; a singular ∂R/∂Fv leaves NaN in A.
+        `dtheta0` as in `update`.
         """
         nb, npts = len(mu), len(g)
         rows = nb * npts
         dFv_dg, A = np.empty((nb, npts, NV, NG)), np.empty((npts, NG, NG))
         d = functools.partial(_doubles, self.ffi)
         self.lib.branch_tangent(
-            npts, nb, d("k", self.constants(), self.lib.NK), d("c", c, nb), d("mu", mu, nb), d("g", g, npts * NG),
+            npts, nb, d("k", self.constants(), self.lib.NK), self._texture(dtheta0, npts), d("c", c, nb),
+            d("mu", mu, nb), d("g", g, npts * NG),
             d("Fv_n", Fv_n, rows * NV), d("Fv", Fv, rows * NV), d("dFv_dg", dFv_dg, rows * NV * NG, True),
             d("A", A, npts * NG * NG, True),
         )  # fmt: skip

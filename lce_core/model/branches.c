@@ -8,6 +8,9 @@
  * μ = 1 (eq 59), written here in closed form (its value, gradient and Hessian
  * are held to the UFL expression by tests/test_viscous.py).
  *
+ * The cross-linking director n0 = n(θ0) is the constant θ0 of k[], plus, with a director imperfection,
+ * a texture δθ0 per point (dth0), so that the branches see the n0(x) of the equilibrium branch.
+ *
  * Rows are processed LANES at a time in GCC vector types (vd): every lane is one
  * row and follows exactly its own Newton iteration (a converged lane is frozen),
  * so results do not depend on how rows are grouped; the compiler maps vd to the
@@ -90,17 +93,30 @@ static void solve(int n, int m, vd *a, vd *b)
     }
 }
 
-typedef struct { vd n[2]; double n0[2]; } Directors; /* n(θ) per lane, n(θ0): fixed over a local Newton */
+typedef struct { vd n[2]; vd n0[2]; } Directors; /* n(θ), n(θ0) per lane: fixed over a local Newton */
 
-static Directors directors(vd theta, const double *k)
+/* Row rw0 + l of lane l (a short last block repeats the last point; its lanes are not stored). */
+static inline long lane_point(long p0, int l, long npts) { return p0 + l < npts ? p0 + l : npts - 1; }
+
+/* θ0 of each lane: k[K_THETA0] plus the texture δθ0 of the lane's point (dth0 NULL: none). Without a
+ * texture every lane is k[K_THETA0] itself, so the lanes multiply by the very numbers a scalar θ0 did. */
+static vd reference_angles(const double *k, const double *dth0, long p0, long npts)
+{
+    vd t = bc(k[K_THETA0]);
+    if (dth0)
+        for (int l = 0; l < LANES; ++l) t[l] += dth0[lane_point(p0, l, npts)];
+    return t;
+}
+
+static Directors directors(vd theta, vd theta0)
 {
     Directors d;
     for (int l = 0; l < LANES; ++l) {
         d.n[0][l] = cos(theta[l]);
         d.n[1][l] = sin(theta[l]);
+        d.n0[0][l] = cos(theta0[l]);
+        d.n0[1][l] = sin(theta0[l]);
     }
-    d.n0[0] = cos(k[K_THETA0]);
-    d.n0[1] = sin(k[K_THETA0]);
     return d;
 }
 
@@ -125,7 +141,7 @@ static vd semisoft(const vd *x, const double *k, const Directors *dir, vd *g, vd
     const vd *f = x, z = x[4];
     const double r = k[K_R], beta = k[K_MUA], a0 = k[K_A0], ap = k[K_AP], m = k[K_M];
     const vd *n = dir->n, dn[2] = {-n[1], n[0]};
-    const double *n0 = dir->n0, t0[2] = {-n0[1], n0[0]};
+    const vd *n0 = dir->n0, t0[2] = {-n0[1], n0[0]};
     /* entry a of f is f_ij with i = a >> 1, j = a & 1 */
     vd fn0[2], ft0[2];
     for (int i = 0; i < 2; ++i) {
@@ -224,8 +240,8 @@ static vd semisoft(const vd *x, const double *k, const Directors *dir, vd *g, vd
     return psi;
 }
 
-/* The energy alone, for tests: x (rows x 6) -> out (rows x 43) = (ψ̂, ∇ψ̂, ∇²ψ̂). */
-void branch_energy(long rows, const double *k, const double *x, double *out)
+/* The energy alone, for tests: x (rows x 6) -> out (rows x 43) = (ψ̂, ∇ψ̂, ∇²ψ̂); dth0: per row. */
+void branch_energy(long rows, const double *k, const double *dth0, const double *x, double *out)
 {
     for (long r0 = 0; r0 < rows; r0 += LANES) {
         vd xv[6], g[6], H[36];
@@ -233,7 +249,7 @@ void branch_energy(long rows, const double *k, const double *x, double *out)
             long r = r0 + l < rows ? r0 + l : rows - 1; /* a short last block repeats its last row */
             for (int i = 0; i < 6; ++i) xv[i][l] = x[6 * r + i];
         }
-        Directors dir = directors(xv[5], k);
+        Directors dir = directors(xv[5], reference_angles(k, dth0, r0, rows));
         vd psi = semisoft(xv, k, &dir, g, H);
         for (int l = 0; l < LANES && r0 + l < rows; ++l) {
             double *o = out + 43 * (r0 + l);
@@ -338,18 +354,15 @@ static void row(const vd *fv, const vd *fvn, const vd *gr, double c, double mu, 
     }
 }
 
-/* Row rw0 + l of lane l (a short last block repeats the last point; its lanes are not stored). */
-static inline long lane_point(long p0, int l, long npts) { return p0 + l < npts ? p0 + l : npts - 1; }
-
 /* All branches of all points advanced to g over Δt (c_b = Δt/τ_b, mu_b = μ_b/μ0):
  * Fv (nb x npts x 5) holds the last solution on entry, is moved by the predictor
  * dFv/dg (g - g_last) (dFv_dg nb x npts x 5 x 6, from the last tangent) and holds the
  * solution on exit; S (npts x 6), psi, D (npts) receive the sums over branches. Newton
  * per row until max|R| < tol. Returns the number of rows that did not converge;
  * stats = (residual evaluations, max iterations, max |R| over the failed rows). */
-long branch_update(long npts, int nb, const double *k, const double *cb, const double *mub, double inv_dt,
-                   const double *g, const double *g_last, const double *dFv_dg, const double *Fvn, double *Fv,
-                   double tol, int max_it, double *S, double *psi, double *D, double *stats)
+long branch_update(long npts, int nb, const double *k, const double *dth0, const double *cb, const double *mub,
+                   double inv_dt, const double *g, const double *g_last, const double *dFv_dg, const double *Fvn,
+                   double *Fv, double tol, int max_it, double *S, double *psi, double *D, double *stats)
 {
     long failed = 0, evaluations = 0;
     int most = 0;
@@ -375,7 +388,7 @@ long branch_update(long npts, int nb, const double *k, const double *cb, const d
                     xn[i][l] = Fvn[5 * rw + i];
                 }
             }
-            const Directors dir = directors(gr[5], k);
+            const Directors dir = directors(gr[5], reference_angles(k, dth0, p0, npts));
             int state[LANES] = {0}; /* 0 iterating, 1 converged, 2 failed */
             double err[LANES];
             vd R[5], dR[25], s[6], ps, d;
@@ -430,8 +443,8 @@ long branch_update(long npts, int nb, const double *k, const double *cb, const d
 /* The condensed tangent at the state of the last update: for every row
  * dFv/dg = -(∂R/∂Fv)^{-1} ∂R/∂g (stored in dFv_dg, nb x npts x 5 x 6, the next predictor)
  * and A (npts x 6 x 6) = Σ_b ∂S/∂g + ∂S/∂Fv dFv/dg. A singular ∂R/∂Fv leaves NaN in A. */
-void branch_tangent(long npts, int nb, const double *k, const double *cb, const double *mub, const double *g,
-                    const double *Fvn, const double *Fv, double *dFv_dg, double *A)
+void branch_tangent(long npts, int nb, const double *k, const double *dth0, const double *cb, const double *mub,
+                    const double *g, const double *Fvn, const double *Fv, double *dFv_dg, double *A)
 {
     memset(A, 0, 36 * npts * sizeof(double));
     for (int b = 0; b < nb; ++b)
@@ -445,7 +458,7 @@ void branch_tangent(long npts, int nb, const double *k, const double *cb, const 
                     xn[i][l] = Fvn[5 * rw + i];
                 }
             }
-            const Directors dir = directors(gr[5], k);
+            const Directors dir = directors(gr[5], reference_angles(k, dth0, p0, npts));
             vd R[5], dR[25], s[6], ps, d, dSdg[36], dSdv[30], X[30];
             row(x, xn, gr, cb[b], mub[b], 0.0, k, &dir, R, dR, s, &ps, &d, dSdg, dSdv, X);
             for (int i = 0; i < 30; ++i) X[i] = -X[i];

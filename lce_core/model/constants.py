@@ -3,12 +3,18 @@
 Every physical parameter is a Constant so that one compiled kernel serves a
 whole sweep; values are scaled by `Scales` (stress μ0, length Ly, potential
 Ly sqrt(μ0/ε_a), time 1 s) so the discrete system is O(1).
+
+The one field among them is the texture δθ0(x) of a director imperfection
+(`lce_core.params.imperfection`): the cross-linking director is
+n0 = n(θ0 + δθ0(x)), `reference_angle`. Without one it is absent and n0 is the
+Constant's, the same forms as before imperfections existed.
 """
 
 import math
 
 from dolfinx import fem
 
+from lce_core.params import imperfection
 from lce_core.params.case import EPS0, Case
 
 
@@ -33,3 +39,21 @@ class MaterialConstants:
         # Gent stiffening (energy.psi_gent_stiffening) as 1/Jm: 0 is off, no division by zero
         self.gent_inv_Jm = c(1.0 / m["gent_Jm"] if m.get("gent_Jm", 0.0) > 0 else 0.0)
         self.branches = [(b["mu"] / mu0, b["tau"] / s.time) for b in m["branches"]]
+        self.texture = self._texture(msh, case)
+
+    @staticmethod
+    def _texture(msh, case):
+        """δθ0(x) [rad] on the degree-1 Lagrange space (θ's), by its nodal values: the ones
+        `lce_core.fem.imperfection.initial_director` gives θ(t = 0); None without a director
+        imperfection. Nodal, not pointwise: at the quadrature points θ0 + δθ0 is then the
+        interpolant θ(0) is, so n = n0 there and the reference state is stress-free."""
+        if not imperfection.mode_entries(case, "director"):
+            return None
+        texture = fem.Function(fem.functionspace(msh, ("Lagrange", 1)), name="director_texture")
+        texture.interpolate(lambda x: imperfection.director_offset(case, x[0]))
+        return texture
+
+    @property
+    def reference_angle(self):
+        """θ0(x) of the cross-linking director n0 (UFL): θ0, plus δθ0(x) with a director imperfection."""
+        return self.theta0 if self.texture is None else self.theta0 + self.texture

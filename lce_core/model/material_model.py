@@ -33,9 +33,17 @@ class MaterialModel:
         ψ_eq (eq 57), ψ_anis (eq 60), the optional Gent term; with ∇θ the Frank energy (eq 67) and with
         the reference field e_R = -∇φ the electric enthalpy Ω (Legendre
         transform of eq 68). Gradient terms are absent at a material point.
+
+        n0 = n(θ0(x)), θ0(x) = `c.reference_angle`. With a director imperfection
+        (a texture δθ0(x)) the network's energies are minimal at θ = θ0(x), but
+        the Frank energy (eq 67) measures the distortion of n itself, so the
+        texture carries a Frank torque K_F ∇²δθ0 at zero load (the nematic
+        elasticity does not know the crosslinking texture). It is of order
+        K_F ε/(μ L²): 2e-10 of the residual for 2° in mode 2 on the Fréedericksz
+        sample.
         """
         c = self.c
-        n, n0 = director(theta), director(c.theta0)
+        n, n0 = director(theta), director(c.reference_angle)
         terms = {
             "psi_eq": energy.psi_semisoft(F, n, n0, 1.0, c.mua_ratio, c.r, c.a0, c.ap, c.m),
             "psi_anis": energy.psi_anisotropic(F, n0, c.k1, c.k2),
@@ -63,7 +71,8 @@ class MaterialModel:
     def branch_energy(self, Fe, theta):
         """ψ̂(Fe, θ): a non-equilibrium branch's energy per unit modulus μ_(i) (eq 59)."""
         c = self.c
-        return energy.psi_semisoft(Fe, director(theta), director(c.theta0), 1.0, c.mua_ratio, c.r, c.a0, c.ap, c.m)
+        n0 = director(c.reference_angle)
+        return energy.psi_semisoft(Fe, director(theta), n0, 1.0, c.mua_ratio, c.r, c.a0, c.ap, c.m)
 
     def kelvin_voigt_potential(self, F, F_dot):
         """Dissipation potential of the Kelvin-Voigt damper, Φ = η0 J/2 D:D, D = sym(Ḟ F⁻¹).

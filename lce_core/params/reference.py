@@ -10,7 +10,7 @@ from __future__ import annotations
 from lce_core.cases import CASE_TYPES
 from lce_core.params.declare import Section, Spec
 from lce_core.params.presets import PRESETS, base_values
-from lce_core.params.sections import SECTIONS
+from lce_core.params.sections import LISTS, SECTIONS
 
 _INTRO = """\
 # Parameters
@@ -87,6 +87,17 @@ def markdown() -> str:
             if spec.item is not None:
                 item = f"{name}.{spec.name}[i]"
                 lines += [f"### {item}", "", _cell(spec.item.__doc__ or ""), "", *_table(item, spec.item), ""]
+    for name, item in LISTS.items():
+        lines += [
+            f"## {name}",
+            "",
+            _cell(item.__doc__ or ""),
+            "",
+            f"A list, empty by default (no {name}); each entry is a mapping of these fields, each with its default:",
+            "",
+            *_table(f"{name}[i]", item),
+            "",
+        ]
     lines += [
         "## Presets and case types",
         "",

@@ -9,7 +9,7 @@ values (a slip of units or digits), not bold studies; `why` says where the
 upper one comes from.
 """
 
-from pydantic import model_validator
+from pydantic import ValidationInfo, model_validator
 from pydantic_core import PydanticCustomError
 
 from lce_core.cases import tables
@@ -176,8 +176,9 @@ class Numerics(Section):
         "and J̃ discontinuous (P1-disc on both cell types), J̃ the cell-wise projection of J, and F̃ with det F̃ = J̃ "
         "in every energy, the Maxwell branches' included (plane strain: (J̃/J)^(1/2) on the in-plane block, "
         "F̃33 = 1; plane stress: (J̃/J)^(1/3) F); the Kelvin-Voigt damping and the inertia stay on F. Published "
-        "bilayers: bending reaches 6 kV, buckling localises at its top surface from about 4.55 kV "
-        "(docs/numerics.md); 1.4x (buckling) to 1.9x (bending) the dofs",
+        "bilayers: bending collapses at 5.87 kV at the clamp above the electrode (with the unstable plain "
+        "P2/P1-disc pair it reached 6 kV), buckling localises at its top surface from about 4.55 kV "
+        "(docs/numerics.md); 1.4x (buckling, quadrilaterals) to 2.2x (bending, triangles with the bubble) the dofs",
     )
     u_degree: Whole = param(
         2, "1", "displacement degree (p, θ, φ and J̃: degree 1)", ge=2, le=4,
@@ -288,6 +289,12 @@ class Numerics(Section):
         "instantaneous unstable counts, each unstable mode's growth rate, and the onset and instantaneous critical "
         "points (docs/stability.md); needs numerics.stability other than off",
     )
+    growth_step_fraction: Real = param(
+        0.2, "1", "with growth_rates, once a mode grows at a finite rate s_max the step is at most this / s_max "
+        "(never below the step floor), so the time integration grows the mode instead of stepping past it; "
+        "0: no such limit", ge=0, le=1,
+        why="in a step of 1/s_max the mode grows e-fold, which an implicit step can miss by staying on the unstable root",
+    )
     stop_at: Choice("never", "critical", "pullin") = param(
         "never", "", "end the run (status `unstable`) at an instability the stability analysis names: never; "
         "critical (its critical point: buckling or pull-in); pullin (the first localised mode, after any "
@@ -333,7 +340,58 @@ class Output(Section):
         300.0, "s", "also write one once this much wall time has passed since the last; 0: by steps only", ge=0,
         le=86400, why="a day: a longer interval risks the job's time limit",
     )
+    # 0.1, not 0.01: the θ0 = 5° tilt forces a mode-2 deflection of 0.04 Ly before any buckle
+    # (buckling-published at 2.5 kV), which a smaller δ would report as the visible mode
+    visibility_amplitude: Real = param(
+        0.1, "1", "δ: a buckling mode is visible once its mid-line amplitude reaches δ Ly (thresholds "
+        "predicted_visible_kV from the growth rates and the seeds, observed_visible_kV from the mid-line)", gt=0,
+        le=1, why="a mode as large as the thickness has long been visible",
+    )
     # fmt: on
+
+
+# the largest geometric amplitude ε (y += ε Ly φ): past a tenth of the thickness a seed is a shape, not a flaw
+GEOMETRIC_MAX = 0.1
+
+
+class Imperfection(Section):
+    """One imperfection ε φ(x) of the reference state, of the node heights or the cross-linking director; entries add."""
+
+    # fmt: off
+    kind: Choice("geometric", "director") = param(
+        "geometric", "", "what is perturbed. geometric: the node heights, y += ε Ly φ(x), before the spaces are "
+        "built (the boundary conditions are found on the unperturbed rectangle); director: the cross-linking "
+        "director n0 = n(θ0(x)) of every energy and the initial director, θ0(x) = θ0 + ε φ(x), a texture that "
+        "leaves the network unstressed (its Frank torque, eq 67, remains)",
+    )
+    shape: Choice("mode1", "mode2", "mode3", "eigenvector") = param(
+        "mode1", "", "φ(x). mode1, mode2, mode3: mode n of a clamped-clamped Euler-Bernoulli beam on [0, Lx], "
+        "max |φ| = 1 (lce_core/cases/thresholds.py clamped_modes); eigenvector: the k-th eigenvector of the "
+        "reference state's stability tangent, scaled to max |u_y| = ε Ly (geometric only; needs "
+        "numerics.stability other than off and a case type with a buckling mode profile: buckling, compression)",
+    )
+    k: Whole = param(
+        1, "1", "which eigenvector (shape eigenvector), 1 the lowest eigenvalue; unused by the mode shapes", ge=1,
+        le=50, why="as numerics.stability_eigenvalues: the lowest few decide stability; each costs solves",
+    )
+    amplitude: Real = param(
+        0.0, "1 or deg", "amplitude ε; geometric: a fraction of Ly, at most 0.1; director: degrees; 0: off",
+        ge=0, le=45, why="a director tilted by 45° or more is a different sample, not an imperfect one",
+    )
+    # fmt: on
+
+    @model_validator(mode="after")
+    def geometric_amplitude_is_a_fraction_of_the_thickness(self, info: ValidationInfo):
+        if self.kind == "geometric" and self.amplitude > GEOMETRIC_MAX:
+            raise PydanticCustomError(
+                "conflict",
+                "{where}.amplitude must lie in [0, {most}] for kind geometric (amplitude ε, a fraction of Ly; "
+                "past a tenth of the thickness a seed is a shape, not a flaw; director amplitudes are degrees, up "
+                "to 45), got {got}",
+                {"where": (info.context or {}).get("where", "imperfection"), "most": GEOMETRIC_MAX,
+                 "got": self.amplitude},
+            )  # fmt: skip
+        return self
 
 
 SECTIONS: dict[str, type[Section]] = {
@@ -344,9 +402,16 @@ SECTIONS: dict[str, type[Section]] = {
     "output": Output,
 }
 
+# sections that are lists of entries (a case file's `imperfection:`), empty unless a case file fills them
+LISTS: dict[str, type[Section]] = {"imperfection": Imperfection}
+
 
 def declaration(key: str) -> Spec | None:
-    """The declaration of `section.name` (None: no such parameter)."""
+    """The declaration of `section.name`, or of `list.i.name` for an entry of a list section (None: no such
+    parameter)."""
     sec, _, name = key.partition(".")
+    if sec in LISTS:
+        index, _, name = name.rpartition(".")
+        return LISTS[sec].specs().get(name) if index.isdigit() else None
     section = SECTIONS.get(sec)
     return section.specs().get(name) if section else None

@@ -23,13 +23,30 @@ def check_section(name: str, section: type[Section], values: dict) -> dict:
     """`values` (name → value) of section `name` validated: numbers of their kind, in
     the order given; `ParameterError` with the first thing wrong."""
     try:
-        out = section.model_validate(values).model_dump(include=set(values))
+        # `where` lets a check across fields name the field as the messages do (imperfection[0].amplitude)
+        out = section.model_validate(values, context={"where": name}).model_dump(include=set(values))
     except ValidationError as exc:
         errors = exc.errors()
         # unknown keys first: a misspelt key explains any other complaint
         first = next((e for e in errors if e["type"] == "extra_forbidden" and len(e["loc"]) == 1), errors[0])
         raise ParameterError(explain(name, section, first)) from None
     return {key: out[key] for key in values}
+
+
+def check_list(name: str, item: type[Section], values) -> list[dict]:
+    """A list section `name` (each entry a mapping of `item`'s fields) validated, every field of every
+    entry filled from its default; `ParameterError` naming the entry (`imperfection[1].kind`)."""
+    keys = ", ".join(item.model_fields)
+    if values is None:
+        return []
+    if not isinstance(values, list):
+        raise ParameterError(f"{name} must be a list of {{{keys}}} mappings, got {values!r}")
+    out = []
+    for i, entry in enumerate(values):
+        if not isinstance(entry, dict):
+            raise ParameterError(f"{name}[{i}] must be a mapping of {keys}, got {entry!r}")
+        out.append(check_section(f"{name}[{i}]", item, {**item.defaults(), **entry}))
+    return out
 
 
 def explain(name: str, section: type[Section], error: dict) -> str:

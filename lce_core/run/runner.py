@@ -327,6 +327,7 @@ class Run:
         if stability:
             had_critical = stability.critical is not None
             stability.after_step()
+            control.limit_growth(stability.fastest_growth, self.case.numerics["growth_step_fraction"])
             if self.fields and stability.critical is not None and not had_critical:
                 fill_mode_functions(solver, stability.critical.vector, self.mode)
         self.settled = True

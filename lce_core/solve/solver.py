@@ -17,13 +17,14 @@ from __future__ import annotations
 
 import time
 
+import numpy as np
 from dolfinx import fem
 from dolfinx.fem import petsc as fem_petsc
 from mpi4py import MPI
 
 from lce_core.cases import setup_for
 from lce_core.fem.boundary import Boundary, rectangle_mesh
-from lce_core.fem.branches import LocalUpdateError, ViscousBranches
+from lce_core.fem.branches import NG, LocalUpdateError, ViscousBranches
 from lce_core.fem.forms import Forms
 from lce_core.fem.jit import form_options
 from lce_core.fem.observables import Observables
@@ -154,26 +155,42 @@ class LCESolver:
         Δt = 1/s taken at w = w_n (where Ḟ and θ̇ vanish, so the dashpots give
         exactly s η0 K_KV and s γ1 M_θ), with the branches linearised at their
         committed Fv and the Newmark mass ρ/(β Δt²) scaled by β to s² ρ.
+
         s = inf: the instantaneous operator, branches glassy (Δt = 0) and no rate
-        terms. The pointwise state is left as it was.
+        terms. s = 0: the relaxed operator K_eq, the branches with neither stiffness
+        nor stress. Why not the limit s → 0 of the expression above: it keeps each
+        branch's committed stress frozen while the perturbation grows on a time far
+        longer than τ_i, over which that stress itself relaxes away; a prestressed
+        branch then leaves a geometric stiffness of either sign, and 𝒦(s) is not
+        monotone in s below the prestressed branches' rates (the published
+        Fréedericksz case halfway up its ramp: tens of spurious unstable modes at
+        s ≪ 1/τ_1 that K_eq does not have). Where the branches carry no stress
+        (Hoff's strip, a slow ramp) both limits agree.
+        The pointwise state is left as it was.
         """
         v = self.viscous
-        saved_tangent, saved_g = v.tangent.x.array.copy(), v.g
+        saved_tangent, saved_stress, saved_g = v.tangent.x.array.copy(), v.stress.x.array.copy(), v.g
         saved_dt = float(self.dt.value)
-        instantaneous = s == float("inf")
+        instantaneous, relaxed = s == float("inf"), s == 0.0
         try:
-            # g from w: after a branch switch w has moved since the last update
-            v.set_g(self.qd.evaluate(self.forms.g_expr))
-            v.linearise_committed(0.0 if instantaneous else 1.0 / s)
-            if instantaneous:
+            if relaxed:
+                v.tangent.x.array[:] = 0.0
+                v.stress.x.array[:] = 0.0  # three-field: the branch stress meets the second variation of g
                 constants = {k: 0.0 for k in RATE_CONSTANTS}
             else:
-                self.dt.value = 1.0 / s
-                constants = {"rho": float(self.constants.rho.value) * self.case.numerics["newmark_beta"]}
+                # g from w: after a branch switch w has moved since the last update
+                v.set_g(self.qd.evaluate(self.forms.g_expr))
+                v.linearise_committed(0.0 if instantaneous else 1.0 / s)
+                if instantaneous:
+                    constants = {k: 0.0 for k in RATE_CONSTANTS}
+                else:
+                    self.dt.value = 1.0 / s
+                    constants = {"rho": float(self.constants.rho.value) * self.case.numerics["newmark_beta"]}
             self._assemble_jacobian(A, constants)
         finally:
             self.dt.value = saved_dt
             v.tangent.x.array[:] = saved_tangent
+            v.stress.x.array[:] = saved_stress
             v.g = saved_g
 
     # -- step transaction -------------------------------------------------
@@ -304,10 +321,49 @@ class LCESolver:
     def potential(self):
         return self.state.potential()
 
-    def perturb(self, dw):
-        """Add δw (an array on the mixed space) to the state as if it had always been
-        there: the next step starts from the perturbed, motionless state."""
+    def perturb(self, dw, branch_dt: float | None = None):
+        """Add δw (an array on the mixed space) to the accepted state as if the last step
+        had reached it: the next step starts from the perturbed, motionless state.
+
+        Every piece of the state that a step reads moves with it: the iterate w and the
+        committed w_n (whose θ is the θ_n of the director viscosity and the rates) and
+        the Newmark displacement u_n by δw, v_n and a_n not at all (no velocity or
+        acceleration is added), and the branches' Fv and committed Fv_n by
+
+            δFv = (dFv/dg) δg,
+
+        the branch update over one step of `branch_dt` (None: the run's nominal step)
+        from the committed state, linearised. Why this δFv: the step tangent whose
+        eigenvector δw is condenses the branches with exactly this dFv/dg over the same
+        Δt, so (w + δw, Fv + δFv) solves that step to first order, which is what
+        committing it claims. Keeping Fe = F Fv⁻¹ (δFv = Fv F⁻¹ δF) would say the
+        branches had relaxed fully to the seed (the relaxed operator's answer, and
+        det Fv = 1 only for an isochoric δF); δFv = 0 is the glassy answer, which
+        leaves the straight path a solution of the next step: with no director
+        viscosity, dashpot or inertia nothing else remembers the seed, and Newton
+        returns to the unstable path.
+        """
+        v = self.viscous
+        g0 = self.qd.evaluate(self.forms.g_expr).reshape(-1, NG) if v.nb else None
         self.state.shift(dw)
+        if not v.nb:
+            return
+        g = self.qd.evaluate(self.forms.g_expr).reshape(-1, NG)
+        dt = self.case.duration / self.case.loading["steps"] if branch_dt is None else branch_dt
+        saved = v.save_state()
+        try:
+            v.set_g(g0)
+            v.update(dt)  # as the step tangent condenses the branches: from Fv_n, over Δt
+            v.assemble_tangent()
+            dFv = np.einsum("bpij,pj->bpi", v.save_state()["arrays"]["_dFv_dg"], g - g0)
+        finally:
+            v.restore_state(saved)
+        arrays = saved["arrays"]
+        arrays["Fv"] = arrays["Fv"] + dFv
+        arrays["Fv_n"] = arrays["Fv_n"] + dFv
+        # the next update's predictor starts from here: δg is in Fv already
+        arrays["g"], arrays["_g_last"] = g, g.copy()
+        v.restore_state(saved)
 
     def owned_size(self) -> int:
         """Dofs of the mixed space this rank owns: the PETSc layout of a vector on W."""

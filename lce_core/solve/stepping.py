@@ -19,6 +19,10 @@ Two rules, one class:
   So steps shrink through transitions and near instabilities and grow where
   the response is smooth.
   With tolerance 0 the steps are the nominal ones.
+- **Growth** (`limit_growth`): while a mode of the state grows at a finite rate
+  s_max [1/s], no step is longer than fraction/s_max, so that the mode is
+  grown by the time integration rather than skipped by an implicit step that
+  stays on the unstable root (the rate operator, docs/stability.md).
 
 Every attempt is recorded (`records`): time, Δt, outcome, iterations, error.
 """
@@ -48,6 +52,7 @@ class StepController:
     dt: float = field(init=False)
     easy: int = field(init=False, default=0)
     records: list = field(init=False, default_factory=list)
+    growth_cap: float = field(init=False, default=math.inf)  # fraction / s_max [s]
 
     def __post_init__(self):
         self.dt = self.dt_nominal
@@ -64,7 +69,14 @@ class StepController:
 
     def proposal(self, t: float) -> float:
         """Δt of the next attempt from time t (never past the end of the ramp)."""
-        return min(self.dt, self.duration - t)
+        return min(self.dt, max(self.growth_cap, self.dt_min), self.duration - t)
+
+    def limit_growth(self, s_max: float, fraction: float):
+        """Cap the next steps at fraction / s_max while a mode grows at s_max [1/s]
+        (NaN or 0: nothing grows; inf: nothing limits the growth, which no step resolves,
+        so no cap; fraction 0: off)."""
+        finite = math.isfinite(s_max) and s_max > 0.0 and fraction > 0.0
+        self.growth_cap = fraction / s_max if finite else math.inf
 
     def failed(self, t: float, dt: float) -> float:
         """The attempt of size dt failed to converge: the next, halved Δt (or StepFloor)."""
@@ -120,7 +132,8 @@ class StepController:
         return min(max(factor, MIN_FACTOR), MAX_FACTOR)
 
     def checkpoint_state(self) -> dict:
-        return {"dt": self.dt, "easy": self.easy, "records": list(self.records)}
+        return {"dt": self.dt, "easy": self.easy, "records": list(self.records), "growth_cap": self.growth_cap}
 
     def restore_checkpoint(self, state: dict):
         self.dt, self.easy, self.records = state["dt"], state["easy"], list(state["records"])
+        self.growth_cap = state.get("growth_cap", math.inf)

@@ -11,11 +11,15 @@ and the reduced Hessian's eigenpairs are those of the pencil (S, B), B the L²
 mass on u and θ. `inertia` mode counts only (one factorisation per state);
 `eigen` mode also solves for the eigenpairs nearest zero by shift-invert,
 whose factorisation of S at σ = 0 gives the count as well. The MUMPS
-controls of both factorisations are those of `lce_core.solve.mumps`.
+controls of both factorisations are those of `lce_core.solve.mumps`. At a
+critical point's bracket only, the full non-symmetric tangent A is looked at as
+well: its eigenvalue nearest zero (an LU of A) and the skew coupling of the two
+lowest modes of S.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -23,7 +27,7 @@ from petsc4py import PETSc
 from slepc4py import SLEPc
 
 from lce_core.solve import mumps
-from lce_core.stability.classify import ModeClassifier, b_overlap
+from lce_core.stability.classify import ModeClassifier
 from lce_core.stability.tangent import QuasiStaticTangent
 
 MODES = ("off", "inertia", "eigen")
@@ -39,6 +43,7 @@ class Assessment:
     asymmetry: float  # ‖A - Aᵀ‖_F / ‖A + Aᵀ‖_F
     vectors: list = field(default_factory=list, repr=False)  # eigenvectors (PETSc Vec in W)
     values: list = field(default_factory=list)  # their eigenvalues (all computed)
+    mass: object = field(default=None, repr=False)  # B of the pencil, for comparing modes (None: identity)
 
     def negative(self):
         """(eigenvalue, eigenvector) of every computed negative eigenvalue."""
@@ -63,6 +68,7 @@ class StabilityAnalysis:
         self.classifier = ModeClassifier(solver, self.B)
         self._ksp = None
         self._eps = None
+        self._eps_full = None  # the non-symmetric pencil (A, B), solved at critical points only
         # the negative eigenvectors of the last assessment with all_negative, and its count
         self.negative_modes, self.negative_count = None, -1
 
@@ -85,7 +91,9 @@ class StabilityAnalysis:
                 self.negative_count = nneg - self.expected_negatives
         else:
             nneg = self._inertia(S)
-        return Assessment(nneg - self.expected_negatives, vals, asym, [v for _, v in pairs], [lam for lam, _ in pairs])
+        return Assessment(
+            nneg - self.expected_negatives, vals, asym, [v for _, v in pairs], [lam for lam, _ in pairs], self.B
+        )
 
     def _inertia(self, S):
         """Negatives of the LDLᵀ factor of S (the persistent KSP reuses its symbolic analysis)."""
@@ -156,17 +164,65 @@ class StabilityAnalysis:
         vals[:k] = [p[0] for p in pairs[:k]]
         return int(nneg), vals, pairs
 
-    # ------------------------------------------------------------ modes
-    def overlap(self, v, w) -> float:
-        """B-overlap of two eigenvectors (`classify.b_overlap`)."""
-        return b_overlap(self.B, v, w)
+    # ------------------------------------------------------------ the full, non-symmetric A
+    def nonsymmetric_eigenvalue(self) -> complex:
+        """The eigenvalue nearest zero of the pencil (A, B), A the full tangent of the last
+        assessment (`assess` assembles it), by shift-invert on an LU of A.
 
+        The energy test sees only the symmetric part; the dynamics of the step
+        (A δw = 0 has a nonzero solution) sees A itself. Where the two disagree near
+        a crossing the skew part matters (docs/stability.md). One LU and a few
+        Krylov-Schur iterations: done at a critical point's bracket only. NaN when
+        the solve fails or does not converge.
+        """
+        if self._eps_full is None:
+            eps = SLEPc.EPS().create(self.comm)
+            eps.setProblemType(SLEPc.EPS.ProblemType.GNHEP)
+            eps.setWhichEigenpairs(SLEPc.EPS.Which.TARGET_MAGNITUDE)
+            eps.setTarget(0.0)
+            eps.setDimensions(2, PETSc.DECIDE)
+            eps.setTolerances(1e-8, 500)
+            st = eps.getST()
+            st.setType(SLEPc.ST.Type.SINVERT)
+            st.setShift(0.0)
+            mumps.use_lu(st.getKSP())
+            self._eps_full = eps
+        eps = self._eps_full
+        eps.setOperators(self.tangent.A, self.B)
+        try:
+            eps.solve()
+        except PETSc.Error:
+            return complex(math.nan, 0.0)
+        values = [eps.getEigenvalue(i) for i in range(eps.getConverged())]
+        return min(values, key=abs) if values else complex(math.nan, 0.0)
+
+    def skew_coupling(self, v1, v2) -> float:
+        """(v1ᵀ A v2 - v2ᵀ A v1) / (2 ‖v1‖_B ‖v2‖_B), A the full tangent of the last assessment.
+
+        For two B-orthogonal eigenvectors of the symmetric part this is the skew entry
+        κ of A restricted to their span, [[λ1, κ], [-κ, λ2]] in the units of the
+        eigenvalues: its eigenvalues are real while |κ| < |λ2 - λ1|/2 and a complex
+        pair beyond (a clustered pair is the first to be coupled).
+        """
+        A, B = self.tangent.A, self.B
+        Av1, Av2, Bv1, Bv2 = A.createVecLeft(), A.createVecLeft(), B.createVecLeft(), B.createVecLeft()
+        A.mult(v1, Av1)
+        A.mult(v2, Av2)
+        B.mult(v1, Bv1)
+        B.mult(v2, Bv2)
+        skew = v1.dot(Av2) - v2.dot(Av1)
+        norm = math.sqrt(max(v1.dot(Bv1) * v2.dot(Bv2), 1e-300))
+        for v in (Av1, Av2, Bv1, Bv2):
+            v.destroy()
+        return 0.5 * skew / norm
+
+    # ------------------------------------------------------------ modes
     def classify(self, vec) -> dict:
         """Kind of instability an eigenvector describes (`classify.ModeClassifier`)."""
         return self.classifier.classify(vec)
 
     def destroy(self):
-        for obj in (self._ksp, self._eps):
+        for obj in (self._ksp, self._eps, self._eps_full):
             if obj is not None:
                 obj.destroy()
         self.tangent.destroy()

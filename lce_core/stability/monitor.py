@@ -12,6 +12,11 @@ adding that mode to the critical state.
 Director folds: after the first (bisected) fold, a rise whose every new
 negative mode is a fold is listed at its step without bisection, since the
 director balance folds node after node as a transition sweeps a layer.
+
+Mode exchanges: a step whose count does not rise but whose negative subspace
+turns by more than 60° (one mode stabilised, another destabilised) is an event
+of its own, listed at its step. Sets of modes are compared by principal angles
+(`modes.compare_modes`), never eigenvector by eigenvector.
 """
 
 from __future__ import annotations
@@ -22,9 +27,10 @@ import time
 
 import numpy as np
 
+from lce_core.fem.branches import LocalUpdateError
 from lce_core.stability.analysis import MAX_NEGATIVE_PAIRS, Assessment, StabilityAnalysis
 from lce_core.stability.locate import CriticalPoint, locate_critical
-from lce_core.stability.modes import as_function, max_abs
+from lce_core.stability.modes import as_function, compare_modes, max_abs
 from lce_core.stability.rate import MAX_MODES, GrowthAnalysis
 
 
@@ -55,6 +61,8 @@ class StabilityMonitor:
         self.events: list[CriticalPoint] = []
         self.margin = (math.inf, math.nan, -2)  # lowest eigenvalue of a stable state, its load, its label
         self.switched = False
+        self.unassessed = 0  # accepted steps whose step tangent could not be built
+        self._skipped = False  # the last accepted step is one of them
         self.time = 0.0  # assessments of the accepted steps [s]
         self.bisection_time = 0.0  # locating critical points: re-solves and assessments [s]
         self._before = None
@@ -65,15 +73,24 @@ class StabilityMonitor:
         self.growth_folds = {}  # "onset"/"instantaneous" → load of the first rise to director folds alone
         self.growth_unresolved = {}  # name → unstable director modes when the search for the point ended
         self._growth = self._assess_growth(None)
-        self._last = self._assess()
+        self._last, self._last_t = self._assess(), solver.t  # the last assessment and its time
         self.log(
             f"stability ({self.analysis.mode}): {self._describe(self._last)} at the start "
             f"({self.analysis.expected_negatives} negatives owed to p and free φ)"
         )
 
     @property
+    def fastest_growth(self) -> float:
+        """The largest growth rate [1/s] of the last assessed state (NaN: none computed)."""
+        if self._growth is None:
+            return math.nan
+        rates = np.asarray(self._growth[2], float)
+        return float(np.nanmax(rates)) if np.any(~np.isnan(rates)) else math.nan
+
+    @property
     def critical(self) -> CriticalPoint | None:
-        """The first instability that is not a director fold."""
+        """The first instability that is not a director fold (a rise of the count, or a mode
+        exchange that brought in a mode deforming the body)."""
         return next((e for e in self.events if e.instability != "director-fold"), None)
 
     @property
@@ -93,10 +110,22 @@ class StabilityMonitor:
         return None
 
     def _assess(self, eigen=None):
+        """The step tangent's assessment of the state, or None where it cannot be built:
+        the step tangent relaxes the branches one more Δt at fixed F, and near a
+        collapsing cell that local update can fail although the step itself converged.
+        The step is then recorded as not assessed (count -1) and the run goes on."""
         t0 = time.perf_counter()
-        a = self.analysis.assess(eigen)
+        try:
+            a = self.analysis.assess(eigen)
+        except LocalUpdateError as exc:
+            a = None
+            self.unassessed += 1
+            self.log(f"  stability: step tangent not assessed at {self._load_label(self._load())}: {exc}")
         self.time += time.perf_counter() - t0
         return a
+
+    def _load(self):
+        return self.solver.setup.load_value(self.solver.t)
 
     @staticmethod
     def _describe(a):
@@ -113,19 +142,26 @@ class StabilityMonitor:
         onset and instantaneous points) has not been located."""
         awaiting = self.stop_at != "never" and self.stop_event is None
         awaiting |= self.growth is not None and (self.onset is None or self.instantaneous is None)
-        # folds listed at their step were not bisected: they do not use up the budget
-        bisected = sum(e.vector is not None for e in self.events)
+        # folds listed at their step and mode exchanges were not bisected: they do not use up the budget
+        bisected = sum(e.vector is not None and e.event == "rise" for e in self.events)
         if bisected < self.MAX_EVENTS or awaiting:
             self._before = self.solver.save_state()
 
     def after_step(self):
-        """Assess the new state; where the unstable count rises, locate the critical point."""
+        """Assess the new state; where the unstable count rises, locate the critical point;
+        where it does not, look for a mode exchange."""
         if self.growth is not None:
             self._after_step_growth()
         a = self._assess()
-        if self._before is not None and a.unstable_count > self._last.unstable_count:
+        self._skipped = a is None
+        if self._skipped:  # compared with the next assessed state instead
+            self._before = None
+            return
+        if a.unstable_count <= self._last.unstable_count:
+            self._mode_exchange(a)
+        elif self._before is not None:
             if self._repeated_fold(a):
-                self._last, self._before = a, None
+                self._last, self._last_t, self._before = a, self.solver.t, None
                 return
             t0 = time.perf_counter()
             after = self.solver.save_state()
@@ -137,7 +173,12 @@ class StabilityMonitor:
                 f"  stability: critical load {self._load_label(cp.load)} "
                 f"(bracket {self._load_label(cp.bracket[0])} - {self._load_label(cp.bracket[1])}): "
                 f"{cp.instability}, mode {cp.mode}, eigenvalue {cp.eigenvalue:.3e}, "
-                f"θ share {cp.director_share:.2f}, top-node share {cp.local_share:.2f}"
+                f"θ share {cp.director_share:.2f}, top-node share {cp.local_share:.2f}; across the bracket "
+                "the eigenvalue nearest zero goes "
+                f"{cp.bracket_eigenvalues[0]:.3e} → {cp.bracket_eigenvalues[1]:.3e} (symmetric part), "
+                f"{cp.bracket_eigenvalues_nonsymmetric[0]:.3e} → {cp.bracket_eigenvalues_nonsymmetric[1]:.3e} "
+                f"(full tangent); skew coupling of the two lowest modes {cp.skew_coupling:.3e} "
+                f"({cp.skew_ratio:.2g} of their half gap)"
             )
             # a run that ends at this event is left at the step's end, not switched
             ending = self.stop_event is not None
@@ -148,7 +189,7 @@ class StabilityMonitor:
             else:
                 self.solver.restore_state(after)
             self.bisection_time += time.perf_counter() - t0
-        self._last = a
+        self._last, self._last_t = a, self.solver.t
         self._before = None
 
     # ------------------------------------------------------------ growth
@@ -163,7 +204,8 @@ class StabilityMonitor:
         g = self.growth
         t0 = time.perf_counter()
         relaxed = g.relaxed.assess(eigen=False).unstable_count
-        instantaneous = g.instantaneous.assess(eigen=False).unstable_count
+        # 𝒦(s) stiffens with s, so no mode is unstable at s = inf while none is at s → 0+
+        instantaneous = g.instantaneous.assess(eigen=False).unstable_count if relaxed > 0 else 0
         rates = np.full(MAX_MODES, np.nan)
         modes = np.full(MAX_MODES, -2, dtype=np.int64)
         # rates from the first located instability that deforms the body on: before it the
@@ -182,11 +224,16 @@ class StabilityMonitor:
 
     def _deforms(self, analysis) -> bool:
         """Whether an unstable mode of `analysis` at the solver's state deforms the body
-        (is not a director fold)."""
-        return any(
-            analysis.classify(v)["instability"] != "director-fold"
-            for _, v in analysis.assess(all_negative=True).negative()
-        )
+        (is not a director fold).
+
+        The modes that have just crossed are among the few nearest zero, which one
+        shift-invert solve at σ = 0 finds; only if none of those is negative are all
+        negative ones sought. Asking for every negative pair where hundreds of director
+        modes are negative (the relaxed operator at slow ramps) cost ~10 s a solve."""
+        negative = analysis.assess(eigen=True).negative()
+        if not negative:
+            negative = analysis.assess(all_negative=True).negative()
+        return any(analysis.classify(v)["instability"] != "director-fold" for _, v in negative)
 
     def _after_step_growth(self):
         """Growth record of the new state; the onset (the relaxed count's first rise to a
@@ -224,8 +271,8 @@ class StabilityMonitor:
 
     def _repeated_fold(self, a: Assessment) -> bool:
         """A rise of the count after the first director fold is listed at its step without
-        bisection when every negative mode that is new (B-overlap below 1/2 with each
-        mode negative before the step and each event's mode) is a director fold: the
+        bisection when every negative direction that is new (at more than 60° from the
+        span of the modes negative before the step and the events' modes) is a director fold: the
         director balance folds node after node as the transition sweeps through a
         layer, and bisecting each would cost a run's worth of re-solves without telling
         more."""
@@ -246,12 +293,8 @@ class StabilityMonitor:
             an.assess(all_negative=True)
             self.solver.restore_state(after)
         known = an.negative_modes + [e.vector for e in self.events if e.vector is not None]
-        unknown = [
-            (lam, v)
-            for lam, v in an.assess(all_negative=True).negative()
-            if max((an.overlap(v, w) for w in known), default=0.0) < 0.5
-        ]
-        infos = [(lam, an.classify(v)) for lam, v in unknown]
+        now = an.assess(all_negative=True)
+        infos = [(lam, an.classify(v)) for lam, v in compare_modes(now.mass, now.negative(), known).new]
         if any(info["instability"] != "director-fold" for _, info in infos):
             return False
         if infos:
@@ -267,9 +310,44 @@ class StabilityMonitor:
             )
         return True
 
+    def _mode_exchange(self, a: Assessment):
+        """Record a step at which the count did not rise but the negative subspace turned:
+        a direction negative now is at more than 60° from the span of those negative at
+        the last assessment (one mode stabilised as another destabilised, or a pair of
+        near-degenerate modes traded places). Only where both sets are complete (every
+        negative pair computed); the step is not bisected (the count does not change
+        across it). After the first fold, exchanges among folds alone are left out: the
+        transition sweeping on through a layer."""
+        last = self._last
+        now, before = a.negative(), last.negative()
+        if not now or len(now) != a.unstable_count or len(before) != last.unstable_count:
+            return
+        turned = compare_modes(a.mass, now, [v for _, v in before])
+        if not turned.new:
+            return
+        found = [(lam, v, self.analysis.classify(v)) for lam, v in turned.new]
+        deforming = [f for f in found if f[2]["instability"] != "director-fold"]
+        if not deforming and any(e.instability == "director-fold" for e in self.events):
+            return
+        lam, vec, info = (deforming or found)[0]
+        setup = self.solver.setup
+        load, previous = setup.load_value(self.solver.t), setup.load_value(self._last_t)
+        self.events.append(
+            CriticalPoint(
+                load=load, bracket=(previous, load), eigenvalue=float(lam), vector=vec, event="exchange", **info
+            )
+        )
+        self.log(
+            f"  stability: mode exchange between {self._load_label(previous)} and {self._load_label(load)} "
+            f"(count {last.unstable_count} → {a.unstable_count}, negative subspace turned by "
+            f"{turned.largest_angle:.0f}°): {info['instability']}, "
+            f"mode {info['mode']}, eigenvalue {lam:.3e} (not bisected)"
+        )
+
     def _perturb(self, vec):
-        """w ← w + a v on the unstable state (and on its committed copies, so that no
-        velocity is created): the next step follows the branch of that mode."""
+        """w ← w + a v on the unstable state, with the whole state moved consistently
+        (`LCESolver.perturb`: committed iterate, Newmark displacement, branches; no
+        velocity created): the next step follows the branch of that mode."""
         s = self.solver
         du = as_function(s, vec).x.array
         u = du[s.u_map]
@@ -291,6 +369,9 @@ class StabilityMonitor:
     # ------------------------------------------------------------ output
     def record(self) -> dict:
         a = self._last
+        if self._skipped:
+            nan = np.full(self.analysis.n_eigs, np.nan)
+            a = Assessment(-1, nan, math.nan)
         labels = self._mode_labels(a)
         lowest = a.eigenvalues[0]
         # the smallest margin of a stable state: where an imperfect bifurcation (the
@@ -315,7 +396,7 @@ class StabilityMonitor:
 
     def _mode_labels(self, a: Assessment) -> np.ndarray:
         """Per recorded eigenpair: its clamped-clamped mode number (global modes), 0 for a
-        localised mode, -1 for a director mode; -2 where not computed."""
+        localised mode, -1 for a director mode, -3 for a mixed one; -2 where not computed."""
         labels = np.full(self.analysis.n_eigs, -2, dtype=np.int64)
         for i, v in enumerate(a.vectors[: self.analysis.n_eigs]):
             info = self.analysis.classify(v)
@@ -358,8 +439,8 @@ class StabilityMonitor:
                     "growth_mode",
                     np.arange(MAX_MODES),
                     "1",
-                    "kind of each growing mode: clamped-clamped mode number of a global mode, 0 localised, "
-                    "-1 director, -2 none",
+                    "kind of each growing mode: clamped-clamped mode number of a global mode (1-8), 0 localised, "
+                    "-1 director, -2 none, -3 mixed (no shape carries 80 % of the mid-line)",
                     "1",
                 ),
             }
@@ -368,8 +449,8 @@ class StabilityMonitor:
                 "eig",
                 np.arange(n),
                 "1",
-                "kind of each recorded eigenpair: clamped-clamped mode number of a global mode "
-                "(0 where the case has no mode numbering), 0 localised, -1 director, -2 not computed",
+                "kind of each recorded eigenpair: clamped-clamped mode number of a global mode (1-8; "
+                "0 where the case has no mode numbering), 0 localised, -1 director, -2 not computed, -3 mixed",
                 "1",
             ),
             "stability_eigenvalues": (
@@ -394,6 +475,9 @@ class StabilityMonitor:
             "eigenvalue": e.eigenvalue,
             "parity": None if math.isnan(e.parity) else e.parity,
             "location_m": [float(v) * self.solver.scales.length for v in e.location],
+            "event": e.event,
+            "eigenvalue_nonsymmetric": _finite_or_none(e.bracket_eigenvalues_nonsymmetric[1]),
+            "skew_coupling": _finite_or_none(e.skew_coupling),
         }
 
     def attributes(self) -> dict:
@@ -418,6 +502,8 @@ class StabilityMonitor:
             "stability_margin_load": self._si(self.margin[1]),
             "stability_margin_load_units": unit,
             "stability_margin_mode": self.margin[2],
+            "stability_unassessed_steps": self.unassessed,  # step tangent not built (count -1 in the history)
+            "stability_unassessed_steps_units": "1",
         }
         if self.growth is not None:
             out["growth_relaxed_rate"] = self.growth.s_relaxed
@@ -449,10 +535,25 @@ class StabilityMonitor:
         out.update(
             critical_load=self._si(cp.load),
             critical_bracket=[self._si(b) for b in cp.bracket],
+            critical_bracket_units=unit,
             critical_mode=cp.mode if cp.instability == "buckling" else 0,
             instability=cp.instability,
             critical_location=[float(v) * self.solver.scales.length for v in cp.location],
             critical_eigenvalue=cp.eigenvalue,
+            critical_eigenvalue_units="1",
+            critical_event=cp.event,
+            # the crossing seen by the symmetric part and by the full tangent, at the (stable,
+            # unstable) ends of the final bracket, and the two lowest modes' skew coupling
+            critical_bracket_eigenvalues=[float(v) for v in cp.bracket_eigenvalues],
+            critical_bracket_eigenvalues_units="1",
+            critical_eigenvalue_nonsymmetric=cp.bracket_eigenvalues_nonsymmetric[1],
+            critical_eigenvalue_nonsymmetric_units="1",
+            critical_bracket_eigenvalues_nonsymmetric=[float(v) for v in cp.bracket_eigenvalues_nonsymmetric],
+            critical_bracket_eigenvalues_nonsymmetric_units="1",
+            critical_skew_coupling=cp.skew_coupling,
+            critical_skew_coupling_units="1",
+            critical_skew_ratio=cp.skew_ratio,
+            critical_skew_ratio_units="1",
             critical_parity=cp.parity,
             critical_director_share=cp.director_share,
             critical_local_share=cp.local_share,
@@ -487,6 +588,7 @@ class StabilityMonitor:
             "instantaneous": None if self.instantaneous is None else self._point_state(self.instantaneous),
             "growth_folds": dict(self.growth_folds),
             "growth_unresolved": dict(self.growth_unresolved),
+            "unassessed": self.unassessed,
         }
 
     @staticmethod
@@ -512,6 +614,7 @@ class StabilityMonitor:
         self._growth = state.get("growth")
         self.growth_folds = dict(state.get("growth_folds", {}))
         self.growth_unresolved = dict(state.get("growth_unresolved", {}))
+        self.unassessed = state.get("unassessed", 0)
         for name in ("onset", "instantaneous"):
             e = state.get(name)
             setattr(self, name, None if e is None else CriticalPoint(**e))
@@ -520,3 +623,7 @@ class StabilityMonitor:
         self.analysis.destroy()
         if self.growth is not None:
             self.growth.destroy()
+
+
+def _finite_or_none(x):
+    return float(x) if math.isfinite(x) else None

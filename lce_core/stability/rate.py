@@ -11,9 +11,15 @@ count alone.
 
 Two limits bound every rate:
 
-- relaxed (s → 0+, here s = RELAXED_FACTOR / τ_max): branches fully relaxed
-  about their committed state, dashpots gone. Its count rises where growth of
-  any rate begins: the onset of instability.
+- relaxed (s → 0+): the branches fully relaxed, their stress gone with their
+  stiffness, no dashpots: K_eq (`LCESolver.assemble_rate_operator` at s = 0
+  says why this and not the s → 0 limit of the frozen branches). Its count
+  rises where growth of any rate begins: the onset of instability.
+
+The branches are linearised about their committed state with its stress
+frozen, which holds for rates above those at which that stress relaxes; below
+the rates of prestressed branches 𝒦(s) need not be monotone (docs/stability.md).
+The bisections start at s_relaxed = RELAXED_FACTOR / τ_max.
 - instantaneous (s = ∞): branches glassy, no dashpots, no inertia. Past its
   rise nothing in the constitutive model limits growth; only inertia
   (s² ρ) and the dashpots do, and without them s_k = ∞.
@@ -28,9 +34,10 @@ import numpy as np
 from lce_core.stability.analysis import StabilityAnalysis
 from lce_core.stability.tangent import RateTangent
 
-RELAXED_FACTOR = 1e-4  # s τ_max of the relaxed limit: a branch keeps ~RELAXED_FACTOR/2 of its modulus
+RELAXED_FACTOR = 1e-4  # s τ_max where the rate bisections start: a branch keeps ~RELAXED_FACTOR/2 of its modulus
 S_MAX = 1e12  # 1/s: a growth rate beyond this is reported as inf (nothing limits it)
 RATE_RTOL = 1e-2  # relative tolerance of a growth rate
+BRACKET_FACTOR = 1.25  # first half-width (as a factor) of a bracket about the last rate
 MAX_MODES = 2  # growth rates computed per state (the fastest ones): each costs a bisection
 
 
@@ -52,9 +59,10 @@ class GrowthAnalysis:
     def __init__(self, solver, n_eigs: int = 4):
         self.solver = solver
         self.s_relaxed = relaxed_rate(solver.constants.branches)
-        self.relaxed = StabilityAnalysis(solver, "inertia", n_eigs, tangent=RateTangent(solver, self.s_relaxed))
+        self.relaxed = StabilityAnalysis(solver, "inertia", n_eigs, tangent=RateTangent(solver, 0.0))
         self.instantaneous = StabilityAnalysis(solver, "inertia", n_eigs, tangent=RateTangent(solver, math.inf))
-        self._rate = StabilityAnalysis(solver, "eigen", n_eigs, tangent=RateTangent(solver, 1.0))
+        # the eigenpair nearest zero is the one mode_of needs; a second guards a near tie
+        self._rate = StabilityAnalysis(solver, "eigen", 2, tangent=RateTangent(solver, 1.0))
         self.factorisations = 0
 
     def at(self, s: float) -> int:
@@ -80,29 +88,47 @@ class GrowthAnalysis:
         return rates
 
     def _rate_of(self, k: int, hint, above: float) -> float:
-        """sup {s: count(s) ≥ k}, bisected in log s to RATE_RTOL (`above`: the rate of
-        mode k - 1, an upper bound)."""
+        """sup {s: count(s) ≥ k}, bisected in log s until the bracket's geometric mean is
+        within RATE_RTOL of every point of it (`above`: the rate of mode k - 1, an upper
+        bound).
+
+        With `hint` (the last state's rate) the bracket starts as hint·[1/F, F] and
+        widens geometrically (F², F⁴, … outward) until it holds the rate: rates move by
+        10-60 % a step on the published ramps, so this takes about three counts where
+        the whole range [s_relaxed, S_MAX] takes about twelve.
+        """
         lo, hi = self.s_relaxed, min(above, S_MAX)  # count(lo) ≥ k by the caller's n_unstable
-        if hint is not None:  # the last state's rate: try a narrow bracket about it first
-            a, b = max(hint / 2.0, lo), min(hint * 2.0, hi)
-            if a < b:
-                if self.at(a) >= k:
-                    lo = a
-                    if b < hi and self.at(b) < k:
-                        hi = b
-                else:
-                    hi = a
+        if hint is not None and lo < hint < hi:
+            lo, hi = self._bracket(k, hint, lo, hi)
         if hi >= S_MAX and self.at(S_MAX) >= k:
             return math.inf
         if math.isinf(hi):
             hi = S_MAX
-        while math.log(hi / lo) > RATE_RTOL:
+        width = 2.0 * math.log1p(RATE_RTOL)
+        while math.log(hi / lo) > width:
             mid = math.sqrt(lo * hi)
             if self.at(mid) >= k:
                 lo = mid
             else:
                 hi = mid
         return math.sqrt(lo * hi)
+
+    def _bracket(self, k: int, hint: float, lo: float, hi: float) -> tuple[float, float]:
+        """A bracket [a, b] ⊂ [lo, hi] with count(a) ≥ k > count(b), grown about `hint`."""
+        factor = BRACKET_FACTOR
+        if self.at(hint) >= k:  # the rate is above the hint: widen upward
+            a = hint
+            while True:
+                b = min(a * factor, hi)
+                if b >= hi or self.at(b) < k:
+                    return a, b
+                a, factor = b, factor * factor
+        b = hint  # the rate is below the hint: widen downward
+        while True:
+            a = max(b / factor, lo)
+            if a <= lo or self.at(a) >= k:
+                return a, b
+            b, factor = a, factor * factor
 
     def mode_of(self, k: int, s: float):
         """(eigenvalue, eigenvector) of mode k (1: the fastest) growing at s [1/s]: the

@@ -1,0 +1,68 @@
+"""Predicted and observed visibility of a growing mode (lce_core.cases.visibility), on
+synthetic histories whose answer is known in closed form."""
+
+import math
+
+import numpy as np
+import pytest
+
+from lce_core.cases.thresholds import clamped_modes
+from lce_core.cases.visibility import amplification, modal_amplitudes, observed_visible, predicted_visible
+
+RAMP = 1000.0  # V/s
+S1, S2 = 40.0, 25.0  # 1/s: growth rates of modes 1 and 2 from t0 on
+T0 = 0.5  # s: where both start to grow
+
+
+def _history(n=2001, t_end=1.5):
+    t = np.linspace(0.0, t_end, n)
+    rates = np.full((n, 2), np.nan)
+    modes = np.full((n, 2), -2)
+    grows = t >= T0
+    rates[grows] = [S1, S2]
+    modes[grows] = [1, 2]
+    return t, RAMP * t, rates, modes
+
+
+def test_the_visible_voltage_is_linear_in_log_seed_with_the_ramp_over_the_rate_as_slope():
+    t, load, rates, modes = _history()
+    delta = 1e-2
+    seeds = np.array([1e-6, 1e-5, 1e-4])
+    v = np.array([predicted_visible(load, t, rates, modes, {1: e}, delta)[1] for e in seeds])
+    slope = np.polyfit(np.log(seeds), v, 1)[0]
+    assert slope == pytest.approx(-RAMP / S1, rel=1e-3)
+    # exact: V = V̇ (t0 + ln(δ/ε)/s), to within the one step in which the rates switch on
+    step = load[1] - load[0]
+    assert v == pytest.approx(RAMP * (T0 + np.log(delta / seeds) / S1), abs=step)
+
+
+def test_the_predicted_mode_is_the_first_to_arrive_not_the_fastest():
+    t, load, rates, modes = _history()
+    # mode 2 grows slower but starts 100x larger: ln(1e-2/1e-3)/25 = 0.092 s < ln(1e-2/1e-5)/40 = 0.173 s
+    mode, v = predicted_visible(load, t, rates, modes, {1: 1e-5, 2: 1e-3}, 1e-2)
+    assert mode == 2 and v == pytest.approx(RAMP * (T0 + math.log(10.0) / S2), abs=load[1] - load[0])
+    mode, _ = predicted_visible(load, t, rates, modes, {1: 1e-3, 2: 1e-3}, 1e-2)
+    assert mode == 1
+    assert predicted_visible(load, t, rates, modes, {1: 1e-30}, 1e-2) == (0, pytest.approx(math.nan, nan_ok=True))
+
+
+def test_the_amplification_integrates_only_the_slots_labelled_with_the_mode():
+    t, load, rates, modes = _history()
+    modes[:, 1] = -1  # a director mode in the second slot: not mode 2
+    assert amplification(t, rates, modes, 2)[-1] == 0.0
+    assert amplification(t, rates, modes, 1)[-1] == pytest.approx(S1 * (t[-1] - T0), rel=1e-3)
+
+
+def test_modal_amplitudes_recover_a_seeded_shape_and_the_observed_crossing():
+    x = np.linspace(0.0, 2.0, 101)
+    phi = clamped_modes(x, 2.0, 4)
+    phi /= np.abs(phi).max(axis=1, keepdims=True)
+    t, load, _, _ = _history()
+    a2 = 1e-5 * np.exp(S2 * np.maximum(t - T0, 0.0))  # mode 2 grows from 1e-5
+    a1 = 1e-7 * np.ones_like(t)  # mode 1 stays put
+    w = a1[:, None] * phi[0] + a2[:, None] * phi[1]
+    amps = modal_amplitudes(x, w)
+    assert amps[:, 1] == pytest.approx(a2, rel=1e-9)
+    assert amps[:, 0] == pytest.approx(a1, abs=1e-12 * a2.max())  # round-off of the large mode
+    mode, v = observed_visible(load, x, w, 1e-2)
+    assert mode == 2 and v == pytest.approx(RAMP * (T0 + math.log(1e3) / S2), rel=1e-4)
