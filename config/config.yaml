@@ -108,4 +108,8 @@ regression:
     critical_stretch: {abs: 1.0e-4}
     critical_mode: exact
     instability: exact                    # buckling, pullin, director-fold or none
+    observed_mode: exact                  # the first mode whose mid-line amplitude reaches δ Ly
+    observed_visible_kV: {abs: 0.1}       # interpolated between recorded steps
+    predicted_mode: exact                 # the first seeded mode whose amplification reaches ln(δ/ε)
+    predicted_visible_kV: {abs: 0.1}
 
