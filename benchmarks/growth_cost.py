@@ -45,9 +45,11 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--case", default="buckling-published")
     ap.add_argument("--set", nargs="*", default=list(DEFAULT_SETS), help="KEY=VALUE overrides of both runs")
+    ap.add_argument("--keep", type=Path, help="keep the three runs' outputs in this directory")
     args = ap.parse_args(argv)
-    with tempfile.TemporaryDirectory() as tmp:
-        run(args.case, Path(tmp) / "warm", [*args.set, "loading.steps=2"])  # fill the JIT cache
+    with tempfile.TemporaryDirectory() as scratch:
+        tmp = args.keep or scratch
+        run(args.case, Path(scratch) / "warm", [*args.set, "loading.steps=2"])  # fill the JIT cache
         rows = []
         variants = (
             ("off", ["numerics.growth_rates=false"]),

@@ -308,3 +308,35 @@ def test_every_case_type_stiffens_with_s_above_its_branches_rates(name):
     assert len(stable) >= 2
     assert all(b >= a * (1 - 1e-9) for a, b in zip(stable, stable[1:]))
     assert stable[-1] > stable[0]
+
+
+def test_the_rate_operator_by_parts_is_the_newton_tangent_of_a_step_of_one_over_s():
+    """𝒦(s) assembled as K_eq + branches(1/s) + s D + s² M equals, to round-off, the
+    Newton tangent of a step of Δt = 1/s at w = w_n with the branches linearised at Fv_n
+    (dashpots, inertia and a prestressed branch all present), and at s = inf the
+    glassy tangent without rate terms."""
+    from lce_core.solve.solver import RATE_CONSTANTS
+
+    solver = _strip(branches=({"mu": 0.7e6, "tau": 0.5},), eta0=1e4, density=1000.0, rotational_viscosity=100.0)
+    _reach(solver, 0.001)  # the branch lags: prestressed
+    v = solver.viscous
+
+    def direct(s):
+        A = solver.create_tangent_matrix()
+        saved = v.tangent.x.array.copy(), v.g, float(solver.dt.value)
+        v.set_g(solver.qd.evaluate(solver.forms.g_expr))
+        v.linearise_committed(0.0 if math.isinf(s) else 1.0 / s)
+        if math.isinf(s):
+            constants = dict.fromkeys(RATE_CONSTANTS, 0.0)
+        else:
+            solver.dt.value = 1.0 / s
+            constants = {"rho": float(solver.constants.rho.value) * solver.case.numerics["newmark_beta"]}
+        solver._assemble_jacobian(A, constants)
+        v.tangent.x.array[:], v.g, solver.dt.value = saved
+        return A
+
+    for s in (0.3, 30.0, 3e4, math.inf):
+        parts, ref = solver.create_tangent_matrix(), direct(s)
+        solver.assemble_rate_operator(parts, s)
+        parts.axpy(-1.0, ref)
+        assert parts.norm() <= 1e-12 * ref.norm(), s

@@ -88,9 +88,12 @@ class Forms:
         J = ufl.derivative(R, w, dw)
         dg = ufl.derivative(g, w, v)
         R += ufl.inner(branches.stress, dg) * dx
-        J += ufl.inner(branches.tangent * ufl.derivative(g, w, dw), dg) * dx
+        J_branches = ufl.inner(branches.tangent * ufl.derivative(g, w, dw), dg) * dx
         if Jt is not None:  # g(F̃) is nonlinear in w: S also meets the second variation of g
-            J += ufl.inner(branches.stress, ufl.derivative(dg, w, dw)) * dx
+            J_branches += ufl.inner(branches.stress, ufl.derivative(dg, w, dw)) * dx
+        J += J_branches
+        self._branch_jacobian_ufl, self._jit = J_branches, jit
+        self._branch_jacobian = None
         t0 = time.perf_counter()
         self.residual = fem.form(R, jit_options=jit)
         self.jacobian = fem.form(J, jit_options=jit)
@@ -100,6 +103,17 @@ class Forms:
         # det F at the points: from g in two-field; in three-field g holds F̃, whose det is J̃
         self.det_f_expr = None if Jt is None else qd.expression(ufl.det(F), jit)
         self.compile_time = time.perf_counter() - t0
+
+    @property
+    def branch_jacobian(self):
+        """The Maxwell branches' part of the tangent alone (Σ_i A_i and, in three-field,
+        the branch stress on the second variation of g), compiled when first asked for:
+        the rate operator assembles it for each s on top of parts that do not depend on s."""
+        if self._branch_jacobian is None:
+            t0 = time.perf_counter()
+            self._branch_jacobian = fem.form(self._branch_jacobian_ufl, jit_options=self._jit)
+            self.compile_time += time.perf_counter() - t0
+        return self._branch_jacobian
 
     def branch_arguments(self, w=None):
         """g = (F11, F12, F21, F22, F33, θ), the arguments of the branch energies: from F

@@ -34,6 +34,7 @@ from lce_core.model.constants import MaterialConstants
 from lce_core.model.material_model import MaterialModel
 from lce_core.params.case import Case
 from lce_core.solve.newton import ConvergenceRules, NewtonFailure, NewtonSolver
+from lce_core.solve.rate_operator import RateOperator
 
 __all__ = ["LCESolver", "NewtonFailure"]
 
@@ -84,6 +85,7 @@ class LCESolver:
         self.last_residual = 0.0
         self.last_failure = ""
         self.prediction_error = float("nan")
+        self._rate_operator = None  # 𝒦(s) by parts, made when first asked for
 
     # -- pointwise state --------------------------------------------------
     def update_constitutive(self, dt: float | None = None):
@@ -166,32 +168,13 @@ class LCESolver:
         Fréedericksz case halfway up its ramp: tens of spurious unstable modes at
         s ≪ 1/τ_1 that K_eq does not have). Where the branches carry no stress
         (Hoff's strip, a slow ramp) both limits agree.
-        The pointwise state is left as it was.
+
+        Assembled from parts that do not depend on s, once per state
+        (`lce_core.solve.rate_operator`); the pointwise state is left as it was.
         """
-        v = self.viscous
-        saved_tangent, saved_stress, saved_g = v.tangent.x.array.copy(), v.stress.x.array.copy(), v.g
-        saved_dt = float(self.dt.value)
-        instantaneous, relaxed = s == float("inf"), s == 0.0
-        try:
-            if relaxed:
-                v.tangent.x.array[:] = 0.0
-                v.stress.x.array[:] = 0.0  # three-field: the branch stress meets the second variation of g
-                constants = {k: 0.0 for k in RATE_CONSTANTS}
-            else:
-                # g from w: after a branch switch w has moved since the last update
-                v.set_g(self.qd.evaluate(self.forms.g_expr))
-                v.linearise_committed(0.0 if instantaneous else 1.0 / s)
-                if instantaneous:
-                    constants = {k: 0.0 for k in RATE_CONSTANTS}
-                else:
-                    self.dt.value = 1.0 / s
-                    constants = {"rho": float(self.constants.rho.value) * self.case.numerics["newmark_beta"]}
-            self._assemble_jacobian(A, constants)
-        finally:
-            self.dt.value = saved_dt
-            v.tangent.x.array[:] = saved_tangent
-            v.stress.x.array[:] = saved_stress
-            v.g = saved_g
+        if self._rate_operator is None:
+            self._rate_operator = RateOperator(self, RATE_CONSTANTS)
+        self._rate_operator.assemble(A, s)
 
     # -- step transaction -------------------------------------------------
     def try_step(self, dt):
