@@ -268,8 +268,30 @@ def test_an_eigenvector_without_a_spectrum_is_refused():
     entry = [{"shape": "eigenvector", "k": 2, "amplitude": 1e-3}]
     with pytest.raises(ParameterError, match=r"imperfection\[0\]\.shape = eigenvector needs the spectrum"):
         build_case({"case": "buckling", "numerics": {"stability": "off"}, "imperfection": entry})
-    with pytest.raises(ParameterError, match=r"imperfection\[0\]\.shape = eigenvector is not applied yet"):
-        build_case({"case": "buckling", "imperfection": entry})
+    assert build_case({"case": "buckling", "imperfection": entry}).imperfection[0]["k"] == 2
+
+
+@pytest.mark.parametrize("k, mode", [(1, 1), (2, 2)])
+def test_an_eigenvector_seed_is_the_softest_shapes_mid_line_scaled_to_its_amplitude(k, mode):
+    """The k-th eigenvector of the unloaded clamped strip is its k-th bending mode: the seed
+    moves the nodes by ε times that shape, largest excursion +ε, the ends not at all."""
+    from lce_core.cases.thresholds import buckling_mode
+    from lce_core.stability.seeds import eigenvector_offset
+
+    eps = 1e-3
+    case = _case("compression", [{"shape": "eigenvector", "k": k, "amplitude": eps}], geometry={"nx": 40, "ny": 2})
+    offset = eigenvector_offset(case, MPI.COMM_SELF)
+    lx = case.geometry["aspect_ratio"]
+    x = np.linspace(0.0, lx, 201)
+    d = offset(x)
+    assert d.max() == pytest.approx(eps, rel=1e-12) and abs(d.min()) <= eps
+    assert abs(d[0]) < 1e-3 * eps and abs(d[-1]) < 1e-3 * eps
+    assert buckling_mode(x, d)[0] == mode
+    from lce_core.solve.solver import LCESolver
+
+    perfect = _mesh(_case("compression", [], geometry={"nx": 40, "ny": 2})).geometry.x
+    seeded = LCESolver(case, comm=MPI.COMM_SELF, eigen_offset=offset).msh.geometry.x
+    assert np.allclose(seeded[:, 1] - perfect[:, 1], offset(perfect[:, 0]), rtol=0, atol=1e-15)
 
 
 @pytest.mark.parametrize(

@@ -24,17 +24,17 @@ from lce_core.fem import grading, imperfection
 SUBSPACE = {"u": 0, "theta": 2, "phi": 3}
 
 
-def rectangle_mesh(setup, comm):
+def rectangle_mesh(setup, comm, eigen_offset=None):
     """The uniform rectangle [0, Lx/Ly] × [0, 1], graded toward the case type's knots
     (`geometry.grading`), then the case type's own node map, then the geometric
-    imperfections of the case (y += ε φ(x))."""
+    imperfections of the case (y += ε φ(x); `eigen_offset`: that of its eigenvector entries)."""
     g = setup.case.geometry
     cell = mesh.CellType.quadrilateral if g["cell"] == "quadrilateral" else mesh.CellType.triangle
     msh = mesh.create_rectangle(comm, [np.array([0.0, 0.0]), np.array([setup.lx, setup.ly])], [g["nx"], g["ny"]], cell)
     xs, ys = setup.grading_knots()
     grading.grade(msh.geometry.x, float(g.get("grading", 1.0)), xs, ys, setup.lx, setup.ly)
     setup.map_nodes(msh.geometry.x)
-    imperfection.perturb_mesh(msh, setup.case)
+    imperfection.perturb_mesh(msh, setup.case, eigen_offset)
     return msh
 
 

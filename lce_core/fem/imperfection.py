@@ -29,18 +29,24 @@ from lce_core.params import imperfection as shapes
 _SHIFTED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def perturb_mesh(msh, case):
+def perturb_mesh(msh, case, eigen_offset=None):
     """y → y + d(x), d = Σ ε φ(x) over the geometric entries, on every node of `msh` (its own and
-    ghost nodes alike, so the ranks agree); nothing without one."""
-    if shapes.entries(case, "geometric") and not shapes.mode_entries(case, "geometric"):
-        raise NotImplementedError(
-            "imperfection: shape eigenvector is declared but not applied yet; use mode1, mode2 or mode3"
-        )
-    if not shapes.mode_entries(case, "geometric"):
+    ghost nodes alike, so the ranks agree); nothing without one. `eigen_offset`: the part of d
+    from the eigenvector entries, a function of x computed on the perfect case
+    (`lce_core.stability.seeds`), required when there are such entries."""
+    eigen = [e for e in shapes.entries(case, "geometric") if e["shape"] == "eigenvector"]
+    if eigen and eigen_offset is None:
+        raise ValueError("imperfection: an eigenvector entry needs the reference spectrum (lce_core.stability.seeds)")
+    if not shapes.mode_entries(case, "geometric") and not eigen:
         return
+
+    def offset(xs):
+        d = shapes.height_offset(case, xs)
+        return d + eigen_offset(xs) if eigen else d
+
     x = msh.geometry.x
-    x[:, 1] += shapes.height_offset(case, x[:, 0])
-    _SHIFTED[msh] = lambda xs: shapes.height_offset(case, xs)
+    x[:, 1] += offset(x[:, 0])
+    _SHIFTED[msh] = offset
 
 
 def on_reference(msh, f):

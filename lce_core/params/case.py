@@ -165,11 +165,6 @@ def _check_imperfections(case: Case):
                     f"{where}.shape = eigenvector needs a buckling mode profile, which case type {case.case} has "
                     f"not (it has: {with_profile}); shape must be mode1, mode2 or mode3 here"
                 )
-            # it needs the reference spectrum before the mesh is built: a step of the run layer still to come
-            raise ParameterError(
-                f"{where}.shape = eigenvector is not applied yet (declared for the k-th eigenvector of the "
-                "reference state's tangent); shape must be mode1, mode2 or mode3 for now"
-            )
         if e["kind"] == "director" and any(f.field == "theta" for f in setup_for(case).fixes()):
             # a held director would not follow θ0(x): the reference state would be stressed
             raise ParameterError(

@@ -10,8 +10,9 @@ An entry {kind, shape, k, amplitude ε} perturbs the reference state by ε φ(x)
 For the mode shapes φ is mode n = 1, 2, 3 of a clamped-clamped Euler-Bernoulli
 beam on [0, Lx] (`lce_core.cases.thresholds.clamped_modes`, the modes the
 buckling thresholds project on), scaled to max |φ| = 1. Entries add; an
-amplitude of 0 is no entry at all. The eigenvector shape needs a solver and is
-applied by the layers that have one (`lce_core.fem.imperfection`).
+amplitude of 0 is no entry at all. The eigenvector shape needs a solver and a
+spectrum: `lce_core.stability.seeds` computes it on the perfect case and
+`lce_core.fem.imperfection` applies it.
 
 Here, below every solver, so that the model layer (the texture of the
 cross-linking director in `lce_core.model.constants`) and the finite elements

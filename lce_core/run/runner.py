@@ -31,6 +31,7 @@ from lce_core.run.together import FAILED, GO, INTERRUPTED, SIGNALLED, Agreement,
 from lce_core.solve.solver import LCESolver
 from lce_core.solve.stepping import StepController, StepFloor
 from lce_core.stability import StabilityMonitor, fill_mode_functions, mode_functions
+from lce_core.stability.seeds import eigenvector_offset
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_COLLAPSED = 0, 1, 2, 3, 4
 EXIT_SIGINT, EXIT_SIGTERM = exit_code("SIGINT"), exit_code("SIGTERM")  # interrupted: 128 + the signal
@@ -224,7 +225,9 @@ class Run:
         self.wall0 = time.perf_counter()
         self.log(f"case {case.case} ({case.preset}) from {case.source or '<dict>'} on {comm.size} rank(s)")
         try:
-            self.solver = solver = self.together(lambda: LCESolver(case, comm=comm, log=self.log))
+            self.solver = solver = self.together(
+                lambda: LCESolver(case, comm=comm, log=self.log, eigen_offset=eigenvector_offset(case, comm))
+            )
         except _End as end:  # a run that cannot start is recorded too
             outcome = Outcome(end.outcome.status, end.outcome.code)
             if comm.rank == 0:

@@ -43,7 +43,7 @@ RATE_CONSTANTS = ("rho", "eta0", "gamma_rot")
 
 
 class LCESolver:
-    def __init__(self, case: Case, comm=MPI.COMM_WORLD, log=None):
+    def __init__(self, case: Case, comm=MPI.COMM_WORLD, log=None, eigen_offset=None):
         t0 = time.perf_counter()
         self.case, self.comm = case, comm
         self.log = log or (lambda msg: None)
@@ -51,7 +51,8 @@ class LCESolver:
         self.scales = case.scales
         num = case.numerics
         self.jit = form_options(num["jit_opt"])
-        self.msh = rectangle_mesh(self.setup, comm)
+        # eigen_offset: the node-height shift d(x) of eigenvector imperfections (lce_core.stability.seeds)
+        self.msh = rectangle_mesh(self.setup, comm, eigen_offset)
         self.state = MixedState(self.msh, case, self.setup.plane_stress)
         # the spaces and dof maps, for vectors and functions on them (fixed for the run)
         st = self.state
