@@ -335,8 +335,55 @@ def test_the_rate_operator_by_parts_is_the_newton_tangent_of_a_step_of_one_over_
         v.tangent.x.array[:], v.g, solver.dt.value = saved
         return A
 
-    for s in (0.3, 30.0, 3e4, math.inf):
+    from lce_core.stability.rate import S_MAX
+
+    for s in (0.3, 30.0, 3e4, S_MAX, math.inf):
         parts, ref = solver.create_tangent_matrix(), direct(s)
         solver.assemble_rate_operator(parts, s)
         parts.axpy(-1.0, ref)
         assert parts.norm() <= 1e-12 * ref.norm(), s
+    # where inertia dominates everything the state is stable: no mode grows that fast
+    growth = GrowthAnalysis(solver)
+    assert growth.at(S_MAX) == 0
+
+
+def test_the_dashpot_and_inertia_parts_touch_only_u_and_theta():
+    """D = γ1 M_θ + η0 K_KV and M = ρ M_u have no entries in the rows of p and φ: at
+    s = 1e12 the s² M term would carry any round-off there into the saddle point's blocks
+    and spoil the count (a difference of two tangents did: 166 spurious unstable modes
+    at S_MAX on the Fig 16 case at 0.9 kV)."""
+    case = load_case("config/cases/buckling-mode2.yaml", {"geometry.nx": 28, "geometry.ny": 4, "loading.steps": 40})
+    solver = LCESolver(case, comm=MPI.COMM_SELF)
+    solver.update_constitutive(case.duration / 40)
+    for _ in range(5):
+        assert solver.try_step(case.duration / 40) is not None
+    A = solver.create_tangent_matrix()
+    solver.assemble_rate_operator(A, 10.0)  # makes D and M
+    parts = solver._rate_operator
+    p_rows, phi_rows, theta_rows = solver.state.collapse(1)[1], solver.state.phi_map, solver.theta_map
+    # D: γ1 M_θ (η0 = 0 here), nothing in u, p, φ; M: ρ M_u, nothing in θ, p, φ
+    for name, empty in (("D", (solver.u_map, p_rows, phi_rows)), ("M", (theta_rows, p_rows, phi_rows))):
+        dense = getattr(parts, name).convert("dense").getDenseArray()
+        rows = np.concatenate(empty)
+        assert np.abs(dense).max() > 0.0, name
+        assert np.all(dense[rows] == 0.0) and np.all(dense[:, rows] == 0.0), name
+
+
+@pytest.mark.slow
+def test_nothing_grows_faster_than_s_max_on_the_fig16_case_past_its_onset():
+    """On the Fig 16 case (shipped mesh) at 0.9 kV, past the relaxed onset, 𝒦(S_MAX) is
+    dominated by inertia and stable: a rate operator whose s² M part carried round-off
+    counted 166 modes there and reported every growth rate as inf."""
+    from lce_core.stability.rate import S_MAX
+
+    case = load_case("config/cases/buckling-mode2.yaml", {"loading.rate": 1.0})
+    solver = LCESolver(case, comm=MPI.COMM_SELF)
+    dt = case.duration / case.loading["steps"]
+    solver.update_constitutive(dt)
+    for _ in range(20):  # 45 V steps to 0.9 kV
+        assert solver.try_step(dt) is not None
+    growth = GrowthAnalysis(solver)
+    assert growth.relaxed.assess(eigen=False).unstable_count > 0
+    assert growth.at(S_MAX) == 0
+    rates = growth.growth_rates(2)
+    assert np.all(np.isfinite(rates)) and rates[0] > rates[1] > 0

@@ -75,15 +75,24 @@ class Forms:
         R = ufl.derivative(Pi * dx, w, v)
         dF = ufl.derivative(F, w, v)
         self.F_dot = (F - state.previous_deformation_gradient()) / dt  # backward difference
+        R_rate = []  # the inertia and the dashpots: what the rate operator scales by s² and s
         if case.numerics["inertia"] and mat["density"] > 0:
             a = state.newmark.acceleration(u, state.u_n, state.v_n, state.a_n, dt)
-            R += model.c.rho * ufl.inner(a, ufl.split(v)[0]) * dx
+            R_rate.append(model.c.rho * ufl.inner(a, ufl.split(v)[0]) * dx)
         if mat["eta0"] > 0:
-            R += ufl.inner(model.kelvin_voigt_stress(F, self.F_dot), dF) * dx
+            R_rate.append(ufl.inner(model.kelvin_voigt_stress(F, self.F_dot), dF) * dx)
         if mat["rotational_viscosity"] > 0:
             # lets θ pass folds of the pointwise balance h(θ) = 0 in finite time
             rate = ufl.variable((theta - state.split(state.w_n)[2]) / dt)
-            R += ufl.diff(model.rotational_potential(rate), rate) * ufl.split(v)[2] * dx
+            R_rate.append(ufl.diff(model.rotational_potential(rate), rate) * ufl.split(v)[2] * dx)
+        for r in R_rate:
+            R += r
+        self._rate_jacobian_ufl = None
+        if R_rate:
+            self._rate_jacobian_ufl = ufl.derivative(R_rate[0], w, dw)
+            for r in R_rate[1:]:
+                self._rate_jacobian_ufl += ufl.derivative(r, w, dw)
+        self._rate_jacobian = None
         g = self.branch_arguments()
         J = ufl.derivative(R, w, dw)
         dg = ufl.derivative(g, w, v)
@@ -103,6 +112,17 @@ class Forms:
         # det F at the points: from g in two-field; in three-field g holds F̃, whose det is J̃
         self.det_f_expr = None if Jt is None else qd.expression(ufl.det(F), jit)
         self.compile_time = time.perf_counter() - t0
+
+    @property
+    def rate_jacobian(self):
+        """The tangent of the inertia and dashpot terms alone (None without any), compiled when
+        first asked for: at w = w_n and Δt = 1 it is D + M of the rate operator, split by its
+        Constants (ρ for M; η0, γ1 for D)."""
+        if self._rate_jacobian is None and self._rate_jacobian_ufl is not None:
+            t0 = time.perf_counter()
+            self._rate_jacobian = fem.form(self._rate_jacobian_ufl, jit_options=self._jit)
+            self.compile_time += time.perf_counter() - t0
+        return self._rate_jacobian
 
     @property
     def branch_jacobian(self):

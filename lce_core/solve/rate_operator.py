@@ -8,9 +8,9 @@ Only the branches' part depends on s other than through the factors s and s²,
 so a growth-rate bisection, which asks for 𝒦 at ten or so s of one state,
 assembles the whole tangent form once (K_eq) and per s only the branches'
 part, a cheap form of its own; D and M are assembled when a finite s is first
-asked for at a state, as differences of two tangents at Δt = 1 (the dashpots'
-terms are exactly linear in 1/Δt at w = w_n, where Ḟ and θ̇ vanish, and the
-Newmark mass exactly quadratic).
+asked for at a state, from the form of the inertia and dashpot terms alone at
+Δt = 1 (those terms are exactly linear in 1/Δt at w = w_n, where Ḟ and θ̇
+vanish, and the Newmark mass exactly quadratic).
 """
 
 from __future__ import annotations
@@ -67,13 +67,36 @@ class RateOperator:
         if finite and not self._rates_ready:
             s = self.solver
             rho_beta = float(s.constants.rho.value) * s.case.numerics["newmark_beta"]
-            self.D = self._new_matrix(self.D)
-            self._without_branches(self.D, 1.0, {"rho": 0.0})
-            self.D.axpy(-1.0, self.K_eq, SAME)
-            self.M = self._new_matrix(self.M)
-            self._without_branches(self.M, 1.0, {"rho": rho_beta, "eta0": 0.0, "gamma_rot": 0.0})
-            self.M.axpy(-1.0, self.K_eq, SAME)
+            self.D = self._rate_part(self.D, {"rho": 0.0})
+            self.M = self._rate_part(self.M, {"rho": rho_beta, "eta0": 0.0, "gamma_rot": 0.0})
             self._rates_ready = True
+
+    def _rate_part(self, A, constants):
+        """The inertia and dashpot terms' own tangent at Δt = 1 with `constants` set (ρ = 0: D;
+        η0 = γ1 = 0: M), no rows for the Dirichlet dofs; None where the case has neither. A form
+        of its own, not a difference of two tangents: at s = 1e12 the s² M term would multiply
+        the round-off of such a difference into every block."""
+        s = self.solver
+        form = s.forms.rate_jacobian
+        if form is None:
+            return None
+        A = self._new_matrix(A)
+        if not A.assembled:  # the whole pattern first
+            s._assemble_jacobian(A, {})
+        c = s.constants
+        saved = {k: float(getattr(c, k).value) for k in constants}, float(s.dt.value)
+        try:
+            for k, v in constants.items():
+                getattr(c, k).value = v
+            s.dt.value = 1.0
+            A.zeroEntries()
+            fem_petsc.assemble_matrix(A, form, bcs=s.bcs, diag=0.0)
+            A.assemble()
+        finally:
+            for k, v in saved[0].items():
+                getattr(c, k).value = v
+            s.dt.value = saved[1]
+        return A
 
     def assemble(self, A, s: float):
         """𝒦(s) into A: s = 0 relaxed (K_eq), s = inf instantaneous (branches glassy, no
@@ -85,7 +108,7 @@ class RateOperator:
         self.K_eq.copy(A, SAME)
         if s > 0.0:
             A.axpy(1.0, self._branch_part(0.0 if math.isinf(s) else 1.0 / s), SAME)
-        if finite:
+        if finite and self.D is not None:
             A.axpy(s, self.D, SAME)
             A.axpy(s * s, self.M, SAME)
 
