@@ -469,3 +469,43 @@ def test_a_step_whose_tangent_cannot_be_built_is_recorded_as_unassessed_and_the_
     m._mode_exchange = lambda a: None
     m.after_step()
     assert m.record()["unstable_count"] == 0 and m.unassessed == 1
+
+
+def test_a_step_tangent_whose_branch_relaxation_fails_falls_back_to_the_branches_at_fv_n(monkeypatch):
+    """Where the relaxation of the branches over Δt at fixed F fails (near a collapsing
+    cell), the step tangent is assembled with the branches linearised at Fv_n for the same
+    Δt, counted in `tangent_fallbacks`, and the branch state is left as it was."""
+    from mpi4py import MPI
+
+    from lce_core.fem.branches import LocalUpdateError
+    from lce_core.params import load_case
+    from lce_core.solve.solver import RATE_CONSTANTS, LCESolver
+
+    case = load_case(
+        "config/cases/euler-strip.yaml",
+        {"material.branches": [{"mu": 0.7e6, "tau": 0.5}], "geometry.nx": 20, "geometry.ny": 2},
+    )
+    s = LCESolver(case, comm=MPI.COMM_SELF)
+    dt = case.duration / case.loading["steps"]
+    s.update_constitutive(dt)
+    for _ in range(3):
+        assert s.try_step(dt) is not None
+    v = s.viscous
+    before = v.save_state()
+
+    def failing(dt):
+        raise LocalUpdateError("backward-Euler update of the Maxwell branches did not converge")
+
+    monkeypatch.setattr(v, "update", failing)
+    A = s.create_tangent_matrix()
+    s.assemble_quasi_static_tangent(A, dt)
+    assert s.tangent_fallbacks == 1
+    assert np.array_equal(v.Fv, before["arrays"]["Fv"]) and np.array_equal(v.Fv_n, before["arrays"]["Fv_n"])
+    saved = v.tangent.x.array.copy()
+    v.set_g(s.qd.evaluate(s.forms.g_expr))
+    v.linearise_committed(dt)
+    B = s.create_tangent_matrix()
+    s._assemble_jacobian(B, dict.fromkeys(RATE_CONSTANTS, 0.0))
+    v.tangent.x.array[:] = saved
+    B.axpy(-1.0, A)
+    assert B.norm() <= 1e-12 * A.norm()

@@ -87,6 +87,7 @@ class LCESolver:
         self.last_failure = ""
         self.prediction_error = float("nan")
         self._rate_operator = None  # 𝒦(s) by parts, made when first asked for
+        self.tangent_fallbacks = 0  # step tangents whose branch relaxation failed (linearised at Fv_n)
 
     # -- pointwise state --------------------------------------------------
     def update_constitutive(self, dt: float | None = None):
@@ -125,8 +126,23 @@ class LCESolver:
             saved_branches = self.viscous.save_state()
             # g from w: after a branch switch w has moved since the last update
             self.viscous.set_g(self.qd.evaluate(self.forms.g_expr))
-            self.viscous.update(branch_dt)  # from Fv_n, the same F
-        self.viscous.assemble_tangent()
+            failed = ""
+            try:
+                self.viscous.update(branch_dt)  # from Fv_n, the same F
+            except LocalUpdateError as exc:
+                failed = str(exc)
+            if any(self.comm.allgather(failed)):
+                # Near a collapsing cell the relaxation over Δt at fixed F can fail although the
+                # step converged: the branches are then linearised at Fv_n for the same Δt
+                # (the branch term of 𝒦(1/Δt), docs/stability.md) instead of after relaxing.
+                self.viscous.restore_state(saved_branches)
+                self.viscous.set_g(self.qd.evaluate(self.forms.g_expr))
+                self.viscous.linearise_committed(branch_dt)
+                self.tangent_fallbacks += 1
+            else:
+                self.viscous.assemble_tangent()
+        else:
+            self.viscous.assemble_tangent()
         try:
             self._assemble_jacobian(A, {k: 0.0 for k in RATE_CONSTANTS})
         finally:

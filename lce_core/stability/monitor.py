@@ -504,6 +504,9 @@ class StabilityMonitor:
             "stability_margin_mode": self.margin[2],
             "stability_unassessed_steps": self.unassessed,  # step tangent not built (count -1 in the history)
             "stability_unassessed_steps_units": "1",
+            # step tangents whose extra branch relaxation failed and were linearised at Fv_n instead
+            "stability_tangent_fallbacks": self.solver.tangent_fallbacks,
+            "stability_tangent_fallbacks_units": "1",
         }
         if self.growth is not None:
             out["growth_relaxed_rate"] = self.growth.s_relaxed
