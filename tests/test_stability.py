@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fakes import classified
 from mpi4py import MPI
 from regression_support import REFERENCE as COARSE_REFERENCE
 from regression_support import ROOT, coarse_config
@@ -347,16 +348,7 @@ class _FakeAnalysis:
 
     @staticmethod
     def classify(v):
-        fold = abs(v[1]) < 0.5 * np.linalg.norm(v)
-        return dict(
-            instability="director-fold" if fold else "buckling",
-            mode=0 if fold else 1,
-            parity=math.nan,
-            location=(0.0, 0.0),
-            director_share=1.0 if fold else 0.0,
-            local_share=1.0,
-            mode_coefficients=np.zeros(3),
-        )
+        return classified(v, global_mode=1, local_share=1.0, n_coefficients=3)
 
 
 class _FakeSolver:

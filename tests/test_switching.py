@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fakes import classified
 from mpi4py import MPI
 from petsc4py import PETSc
 
@@ -247,16 +248,7 @@ class _Classify:
 
     @staticmethod
     def classify(v):
-        fold = abs(v[1]) < 0.5 * np.linalg.norm(v)
-        return dict(
-            instability="director-fold" if fold else "buckling",
-            mode=0 if fold else 2,
-            parity=math.nan,
-            location=(0.0, 0.0),
-            director_share=1.0 if fold else 0.0,
-            local_share=0.0,
-            mode_coefficients=np.zeros(4),
-        )
+        return classified(v, global_mode=2, local_share=0.0)
 
 
 def _monitor(before, events=()):
