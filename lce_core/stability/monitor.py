@@ -414,7 +414,10 @@ class StabilityMonitor:
         }
         if self.growth is not None:
             out.update(
-                relaxed_unstable_count=("1", "unstable modes of the relaxed rate operator 𝒦(0+): modes growing at all"),
+                relaxed_unstable_count=(
+                    "1",
+                    "unstable modes of the relaxed operator K_eq (branches fully relaxed): modes growing at all",
+                ),
                 instantaneous_unstable_count=(
                     "1",
                     "unstable modes of the instantaneous operator (branches glassy, no dashpots, no inertia)",
@@ -509,7 +512,7 @@ class StabilityMonitor:
             "stability_tangent_fallbacks_units": "1",
         }
         if self.growth is not None:
-            out["growth_relaxed_rate"] = self.growth.s_relaxed
+            out["growth_relaxed_rate"] = self.growth.s_relaxed  # where the rate bisections start
             out["growth_relaxed_rate_units"] = "1/s"
             out["growth_factorisations"] = self.growth.factorisations
             for name in ("onset", "instantaneous"):
