@@ -428,41 +428,6 @@ def test_a_failed_bisection_step_is_retried_in_two_and_four_parts():
     assert not _step_to_mid_load(s, {"t": 1.0}, 1.0)
 
 
-def test_a_step_whose_tangent_cannot_be_built_is_recorded_as_unassessed_and_the_run_goes_on():
-    """The step tangent relaxes the branches one more Δt at fixed F; where that local
-    update fails, the step is recorded with count -1 and NaN eigenvalues, the next
-    assessed state is compared with the last assessed one, and no event is invented."""
-    from lce_core.fem.branches import LocalUpdateError
-
-    class Failing:
-        n_eigs, mode = 4, "inertia"
-
-        def __init__(self):
-            self.fail = True
-
-        def assess(self, eigen=None):
-            if self.fail:
-                raise LocalUpdateError("backward-Euler update of the Maxwell branches did not converge")
-            return Assessment(0, np.full(4, 0.5), 0.0)
-
-    logged = []
-    m = object.__new__(StabilityMonitor)
-    m.solver, m.analysis, m.log, m.growth, m._growth = _FakeSolver(), Failing(), logged.append, None, None
-    m.events, m._before, m.unassessed, m._skipped, m.time = [], {"t": 1.0, "state": "before"}, 0, False, 0.0
-    m.margin = (math.inf, math.nan, -2)
-    m._last, m._last_t = Assessment(0, np.full(4, 1.0), 0.0), 1.0
-    m.after_step()
-    row = m.record()
-    assert row["unstable_count"] == -1 and np.all(np.isnan(row["stability_eigenvalues"]))
-    assert m.unassessed == 1 and m.events == [] and "not assessed" in logged[-1]
-    assert m._last.eigenvalues[0] == 1.0  # the last assessed state stays the reference
-    m.analysis.fail = False
-    m._before = {"t": 2.0, "state": "after"}
-    m._mode_exchange = lambda a: None
-    m.after_step()
-    assert m.record()["unstable_count"] == 0 and m.unassessed == 1
-
-
 def test_a_step_tangent_whose_branch_relaxation_fails_falls_back_to_the_branches_at_fv_n(monkeypatch):
     """Where the relaxation of the branches over Δt at fixed F fails (near a collapsing
     cell), the step tangent is assembled with the branches linearised at Fv_n for the same

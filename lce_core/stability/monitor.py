@@ -27,7 +27,6 @@ import time
 
 import numpy as np
 
-from lce_core.fem.branches import LocalUpdateError
 from lce_core.stability.analysis import MAX_NEGATIVE_PAIRS, Assessment, StabilityAnalysis
 from lce_core.stability.locate import CriticalPoint, locate_critical
 from lce_core.stability.modes import as_function, compare_modes, max_abs
@@ -61,8 +60,6 @@ class StabilityMonitor:
         self.events: list[CriticalPoint] = []
         self.margin = (math.inf, math.nan, -2)  # lowest eigenvalue of a stable state, its load, its label
         self.switched = False
-        self.unassessed = 0  # accepted steps whose step tangent could not be built
-        self._skipped = False  # the last accepted step is one of them
         self.time = 0.0  # assessments of the accepted steps [s]
         self.bisection_time = 0.0  # locating critical points: re-solves and assessments [s]
         self._before = None
@@ -110,22 +107,10 @@ class StabilityMonitor:
         return None
 
     def _assess(self, eigen=None):
-        """The step tangent's assessment of the state, or None where it cannot be built:
-        the step tangent relaxes the branches one more Δt at fixed F, and near a
-        collapsing cell that local update can fail although the step itself converged.
-        The step is then recorded as not assessed (count -1) and the run goes on."""
         t0 = time.perf_counter()
-        try:
-            a = self.analysis.assess(eigen)
-        except LocalUpdateError as exc:
-            a = None
-            self.unassessed += 1
-            self.log(f"  stability: step tangent not assessed at {self._load_label(self._load())}: {exc}")
+        a = self.analysis.assess(eigen)
         self.time += time.perf_counter() - t0
         return a
-
-    def _load(self):
-        return self.solver.setup.load_value(self.solver.t)
 
     @staticmethod
     def _describe(a):
@@ -153,10 +138,6 @@ class StabilityMonitor:
         if self.growth is not None:
             self._after_step_growth()
         a = self._assess()
-        self._skipped = a is None
-        if self._skipped:  # compared with the next assessed state instead
-            self._before = None
-            return
         if a.unstable_count <= self._last.unstable_count:
             self._mode_exchange(a)
         elif self._before is not None:
@@ -369,9 +350,6 @@ class StabilityMonitor:
     # ------------------------------------------------------------ output
     def record(self) -> dict:
         a = self._last
-        if self._skipped:
-            nan = np.full(self.analysis.n_eigs, np.nan)
-            a = Assessment(-1, nan, math.nan)
         labels = self._mode_labels(a)
         lowest = a.eigenvalues[0]
         # the smallest margin of a stable state: where an imperfect bifurcation (the
@@ -505,8 +483,6 @@ class StabilityMonitor:
             "stability_margin_load": self._si(self.margin[1]),
             "stability_margin_load_units": unit,
             "stability_margin_mode": self.margin[2],
-            "stability_unassessed_steps": self.unassessed,  # step tangent not built (count -1 in the history)
-            "stability_unassessed_steps_units": "1",
             # step tangents whose extra branch relaxation failed and were linearised at Fv_n instead
             "stability_tangent_fallbacks": self.solver.tangent_fallbacks,
             "stability_tangent_fallbacks_units": "1",
@@ -594,7 +570,6 @@ class StabilityMonitor:
             "instantaneous": None if self.instantaneous is None else self._point_state(self.instantaneous),
             "growth_folds": dict(self.growth_folds),
             "growth_unresolved": dict(self.growth_unresolved),
-            "unassessed": self.unassessed,
         }
 
     @staticmethod
@@ -620,7 +595,6 @@ class StabilityMonitor:
         self._growth = state.get("growth")
         self.growth_folds = dict(state.get("growth_folds", {}))
         self.growth_unresolved = dict(state.get("growth_unresolved", {}))
-        self.unassessed = state.get("unassessed", 0)
         for name in ("onset", "instantaneous"):
             e = state.get(name)
             setattr(self, name, None if e is None else CriticalPoint(**e))
