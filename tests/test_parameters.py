@@ -9,6 +9,7 @@ import yaml
 
 from lce_core.cases import CASE_TYPES
 from lce_core.params import PRESETS, SECTIONS, Branch, ParameterError, build_case, load_case, reference
+from lce_core.params.sections import LISTS, declaration
 from lce_core.params.validate import check_section
 from lce_core.study.sweeps import expand
 
@@ -184,11 +185,16 @@ def test_every_override_in_a_workflow_config_is_a_declared_parameter_with_a_vali
         assert set(names.get("enum", DECLARED)) == DECLARED
         assert all(re.fullmatch(names.get("pattern", ".*"), k) for k in DECLARED)
         for key, value in overrides.items():
-            assert key in DECLARED, f"{config.name}{where}: {key} is not a declared parameter"
             sec, _, name = key.partition(".")
+            if sec in LISTS:  # an entry's field, imperfection.<i>.<name>
+                assert declaration(key) is not None, f"{config.name}{where}: {key} is not a declared parameter"
+                section, name = LISTS[sec], name.rpartition(".")[2]
+            else:
+                assert key in DECLARED, f"{config.name}{where}: {key} is not a declared parameter"
+                section = SECTIONS[sec]
             values = value if site.get("additionalProperties", {}).get("type") == "array" else [value]
             for v in values:  # ParameterError names the key if the value is refused
-                check_section(sec, SECTIONS[sec], {name: v})
+                check_section(sec, section, {name: v})
 
 
 def test_the_reference_lists_every_parameter_with_its_unit_and_range():

@@ -66,3 +66,53 @@ def test_modal_amplitudes_recover_a_seeded_shape_and_the_observed_crossing():
     assert amps[:, 0] == pytest.approx(a1, abs=1e-12 * a2.max())  # round-off of the large mode
     mode, v = observed_visible(load, x, w, 1e-2)
     assert mode == 2 and v == pytest.approx(RAMP * (T0 + math.log(1e3) / S2), rel=1e-4)
+
+
+# -- numerics.stop_at = visible ---------------------------------------------------------
+
+
+def test_a_run_stopped_at_visible_ends_at_the_first_step_with_a_mode_past_delta(tmp_path):
+    """A coarse clamped bilayer seeded with 1e-2 Ly of mode 1 ends (status `visible`) at the
+    first step where a mode's mid-line amplitude reaches δ; the step before is below it, and the
+    observed visible voltage lies between the two."""
+    import json
+
+    from mpi4py import MPI
+
+    from lce_core.analysis.aggregate import load_history, run_thresholds
+    from lce_core.params.case import load_case
+    from lce_core.run.runner import EXIT_OK, run_case
+
+    delta = 0.05
+    case = load_case(
+        "config/cases/buckling-published.yaml",
+        {
+            "geometry.nx": 40,
+            "geometry.ny": 4,
+            "numerics.stability": "off",
+            "numerics.stop_at": "visible",
+            "output.visibility_amplitude": delta,
+            "output.fields": False,
+            "imperfection.0.shape": "mode1",
+            "imperfection.0.amplitude": 0.01,
+        },
+    )
+    code, status = run_case(case, tmp_path / "run", comm=MPI.COMM_SELF, write_fields=False)
+    assert code == EXIT_OK and status.startswith("visible at"), status
+    ds = load_history(tmp_path / "run" / "history.nc")
+    amps = np.abs(modal_amplitudes(ds["x"].values, ds["midline_deflection"].values)).max(axis=1) / case.Ly
+    assert amps[-1] >= delta > amps[-2]
+    phi = ds["phi"].values
+    assert phi[-1] < 0.99 * case.loading["phi_max"]  # it stopped early
+    out = run_thresholds(ds)
+    assert phi[-2] / 1e3 <= out["observed_visible_kV"] <= phi[-1] / 1e3
+    assert json.loads(ds.attrs["parameters_json"])["numerics.stop_at"] == "visible"
+
+
+def test_stop_at_visible_needs_a_mid_line_and_no_spectrum():
+    from lce_core.params.case import ParameterError, load_case
+
+    with pytest.raises(ParameterError, match=r"numerics.stop_at = visible needs a mid-line deflection.*buckling"):
+        load_case("config/cases/freedericksz-published.yaml", {"numerics.stop_at": "visible"})
+    case = load_case("config/cases/buckling-published.yaml", {"numerics.stop_at": "visible", "numerics.stability": "off"})
+    assert case.numerics["stop_at"] == "visible"

@@ -36,6 +36,9 @@ AXIS_LABELS = {
     "strain_rate": r"$\dot\lambda$ [1/s]",
     "electrode_height": r"$y_e/L_y$",
     "aspect_ratio": r"$L_x/L_y$",
+    "rotational_viscosity": r"$\gamma_1$ [Pa s]",
+    "amplitude": r"seed $\varepsilon$ [$L_y$]",
+    "shape": "seed shape",
 }
 
 
@@ -158,6 +161,107 @@ def mode_map(ds: xr.Dataset, out, title=""):
     cb = fig.colorbar(mesh, ax=axes[0].tolist(), ticks=range(5))
     cb.set_label("critical mode (0: none or mixed; 4: 4 and above)")
     return write_figure(fig, out, formats=FORMATS, title=title, title_size=9)
+
+def _seed_cells(ds: xr.Dataset):
+    """The panels (ramp rate × γ1) of a seeded sweep (axes rate, rotational_viscosity, shape,
+    amplitude), each a function of (shape, amplitude) → the threshold `v` there."""
+    rates = ds["rate"].values if "rate" in ds.dims else [None]
+    gammas = ds["rotational_viscosity"].values if "rotational_viscosity" in ds.dims else [None]
+
+    def pick(v, rate, gamma):
+        if v not in ds:
+            return None
+        sub = ds[v]
+        if rate is not None:
+            sub = sub.sel(rate=rate)
+        if gamma is not None:
+            sub = sub.sel(rotational_viscosity=gamma)
+        return sub.transpose("shape", "amplitude").values.astype(float)
+
+    return rates, gammas, pick
+
+
+def seeded_modes(ds: xr.Dataset, out, title=""):
+    """Which mode a seeded run shows (config/seeded.yaml): a panel per ramp rate (columns) and
+    γ1 (rows); in each, a cell per seed shape × amplitude ε, coloured by the observed mode
+    (mid-line amplitude first reaching δ) and labelled "observed / predicted" with both
+    visible voltages [kV] (predicted from the growth rates: ∫ s_k dt = ln(δ/ε))."""
+    sns.set_theme(style="white", context="paper")
+    rates, gammas, pick = _seed_cells(ds)
+    shapes, amps = ds["shape"].values, ds["amplitude"].values
+    fig, axes = new_figure(
+        len(gammas), len(rates), figsize=(3.4 * len(rates) + 1.4, 2.4 * len(gammas) + 0.4), squeeze=False,
+        layout="constrained",
+    )  # fmt: skip
+    cmap = ListedColormap(["0.85", "tab:blue", "tab:orange", "tab:green", "tab:red"])
+    mesh = None
+    for row, gamma in enumerate(gammas):
+        for col, rate in enumerate(rates):
+            ax = axes[row, col]
+            observed, observed_kv = pick("observed_mode", rate, gamma), pick("observed_visible_kV", rate, gamma)
+            predicted, predicted_kv = pick("predicted_mode", rate, gamma), pick("predicted_visible_kV", rate, gamma)
+            if observed is None:
+                observed = observed_kv = np.full((len(shapes), len(amps)), np.nan)
+            if predicted is None:
+                predicted = predicted_kv = np.full_like(observed, np.nan)
+            mesh = ax.pcolormesh(
+                np.arange(len(amps) + 1), np.arange(len(shapes) + 1),
+                np.clip(np.nan_to_num(observed, nan=0.0), 0, 4), cmap=cmap, vmin=-0.5, vmax=4.5,
+            )  # fmt: skip
+            for i in range(len(shapes)):
+                for j in range(len(amps)):
+                    if predicted[i, j] != observed[i, j] and np.isfinite(predicted[i, j]):
+                        ax.add_patch(Rectangle((j, i), 1, 1, fill=False, hatch="//", edgecolor="0.3", lw=0))
+                    ax.text(
+                        j + 0.5, i + 0.5,
+                        f"{_mode_label(observed[i, j])} / {_mode_label(predicted[i, j])}\n"
+                        f"{_kv(observed_kv[i, j])} / {_kv(predicted_kv[i, j])}",
+                        ha="center", va="center", fontsize=7,
+                    )  # fmt: skip
+            ax.set_xticks(np.arange(len(amps)) + 0.5, [f"{a:g}" for a in amps])
+            ax.set_yticks(np.arange(len(shapes)) + 0.5, [str(s) for s in shapes])
+            ax.set_xlabel(AXIS_LABELS["amplitude"])
+            head = [f"rate {rate:g} 1/s" if rate is not None else "", rf"$\gamma_1$ = {gamma:g} Pa s" if gamma is not None else ""]
+            ax.set_title(", ".join(h for h in head if h), fontsize=9)
+    cb = fig.colorbar(mesh, ax=axes.ravel().tolist(), ticks=range(5))
+    cb.set_label("observed mode (cell text: observed / predicted, kV; hatched: they differ)")
+    return write_figure(fig, out, formats=FORMATS, title=title, title_size=9)
+
+
+def _mode_label(mode) -> str:
+    return "–" if not np.isfinite(mode) or mode == 0 else ("mixed" if mode == -3 else f"m{int(mode)}")
+
+
+def _kv(v) -> str:
+    return f"{v:.3f}" if np.isfinite(v) else "–"
+
+
+def visible_voltage(ds: xr.Dataset, out, title=""):
+    """Visible voltage [kV] against the seed amplitude ε (log axis), a panel per ramp rate: observed
+    (markers, solid) and predicted (dashed) for each seed shape and γ1. On a ramp V = V̇ t with a
+    steady growth rate s_k the visible voltage falls like V̇ ln(1/ε)/s_k: a straight line whose
+    slope checks the growth rate."""
+    sns.set_theme(style="whitegrid", context="paper")
+    rates, gammas, pick = _seed_cells(ds)
+    shapes, amps = ds["shape"].values, ds["amplitude"].values
+    fig, axes = new_figure(1, len(rates), figsize=(3.8 * len(rates), 3.2), squeeze=False, layout="constrained")
+    for col, rate in enumerate(rates):
+        ax = axes[0, col]
+        for g, gamma in enumerate(gammas):
+            observed, predicted = pick("observed_visible_kV", rate, gamma), pick("predicted_visible_kV", rate, gamma)
+            for i, shape in enumerate(shapes):
+                color = f"C{2 * g + i}"
+                name = f"{shape}, γ1 {gamma:g}" if gamma is not None else str(shape)
+                if observed is not None:
+                    ax.plot(amps, observed[i], marker="o", color=color, lw=1.0, label=f"{name} observed")
+                if predicted is not None:
+                    ax.plot(amps, predicted[i], marker="x", ls="--", color=color, lw=0.8, label=f"{name} predicted")
+        ax.set_xscale("log")
+        ax.set_xlabel(AXIS_LABELS["amplitude"])
+        ax.set_title(f"rate {rate:g} 1/s" if rate is not None else "", fontsize=9)
+    axes[0, 0].set_ylabel("visible voltage [kV]")
+    axes[0, -1].legend(fontsize=6)
+    return write_figure(fig, out, formats=FORMATS, title=title, title_size=10)
 
 
 def eigenvalue_paths(datasets: dict, out, title=""):
@@ -319,10 +423,14 @@ def paper_figure(spec: dict, datasets, out, log=None) -> list[Path]:
         paths = stress_stretch(first, out, title=title)
     elif kind == "growth_rates":
         paths = growth_rates(data, out, title=title)
+    elif kind == "seeded_modes":
+        paths = seeded_modes(first, out, title=title)
+    elif kind == "visible_voltage":
+        paths = visible_voltage(first, out, title=title)
     else:
         raise ValueError(
             f"figure kind {kind!r} is not one of voltage_response, mode_map, eigenvalue_paths, growth_rates, "
-            "stress_stretch"
+            "stress_stretch, seeded_modes, visible_voltage"
         )
     if log:
         Path(log).write_text(f"{kind} from {', '.join(data)} → {', '.join(map(str, paths))}\n")

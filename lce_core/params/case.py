@@ -139,7 +139,18 @@ def build_case(data: dict, source: str = "") -> Case:
         merged[name] = check_list(name, item, data.get(name))
     out = Case(case=case, preset=preset, title=str(data.get("title", case)), source=source, **merged)
     _check_imperfections(out)
+    _check_stop_at(out)
     return out
+
+
+def _check_stop_at(case: Case):
+    """stop_at = visible reads the mid-line deflection, which only some case types record."""
+    with_midline = [n for n in CASE_TYPES if hasattr(case_type(n), "midline_x")]
+    if case.numerics["stop_at"] == "visible" and case.case not in with_midline:
+        raise ParameterError(
+            f"numerics.stop_at = visible needs a mid-line deflection, which case type {case.case} does not record "
+            f"(it has: {', '.join(with_midline)}); stop_at must be never, critical or pullin here"
+        )
 
 
 def _check_imperfections(case: Case):

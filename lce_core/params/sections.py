@@ -295,16 +295,17 @@ class Numerics(Section):
         "0: no such limit", ge=0, le=1,
         why="in a step of 1/s_max the mode grows e-fold, which an implicit step can miss by staying on the unstable root",
     )
-    stop_at: Choice("never", "critical", "pullin") = param(
+    stop_at: Choice("never", "critical", "pullin", "visible") = param(
         "never", "", "end the run (status `unstable`) at an instability the stability analysis names: never; "
         "critical (its critical point: buckling or pull-in); pullin (the first localised mode, after any "
-        "buckling); needs numerics.stability other than off",
+        "buckling); both need numerics.stability other than off. visible (status `visible`): once a buckling "
+        "mode's mid-line amplitude reaches output.visibility_amplitude (case types with a mid-line: buckling)",
     )
     # fmt: on
 
     @model_validator(mode="after")
     def stop_at_needs_the_analysis(self):
-        if self.stop_at != "never" and self.stability == "off":
+        if self.stop_at in ("critical", "pullin") and self.stability == "off":
             raise PydanticCustomError(
                 "conflict",
                 "numerics.stop_at = {stop_at} needs the stability analysis: set numerics.stability to inertia or "

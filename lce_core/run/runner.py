@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 from mpi4py import MPI
 
+from lce_core.cases.visibility import modal_amplitudes
 from lce_core.run import checkpoint
 from lce_core.run.fields import FieldWriter
 from lce_core.run.history import history_dataset, write_history
@@ -388,6 +389,10 @@ class Run:
             outcome = _stop_at(solver, self.stability)
             if outcome is not None:
                 return outcome
+        if num["stop_at"] == "visible":
+            outcome = _visible(solver, self.case, self.records[-1]["midline_deflection"])
+            if outcome is not None:
+                return outcome
         outcome = _localised(solver, num["localisation_ratio"], self.records[-1]["min_localisation_ratio"])
         if outcome is not None:
             return outcome
@@ -498,6 +503,21 @@ def _stop_at(solver, stability) -> Outcome | None:
     return Outcome(
         f"unstable at {_load_label(solver, e.load)} (numerics.stop_at = {stability.stop_at}): "
         f"{_event_text(solver, e, load=False)}; step ended at {_load_label(solver, solver.setup.load_value(solver.t))}"
+    )
+
+
+def _visible(solver, case, deflection) -> Outcome | None:
+    """End the run once a buckling mode is visible: its mid-line amplitude (the projection of
+    `deflection` [m] on the clamped-clamped shapes, as in the observed_visible_kV threshold)
+    has reached δ Ly, δ = output.visibility_amplitude (numerics.stop_at = visible)."""
+    amps = np.abs(modal_amplitudes(solver.setup.midline_x(), np.asarray(deflection)[None, :]))[0] / case.Ly
+    k = int(np.argmax(amps))
+    delta = case.output["visibility_amplitude"]
+    if amps[k] < delta:
+        return None
+    return Outcome(
+        f"visible at {_load_label(solver, solver.setup.load_value(solver.t))} (numerics.stop_at = visible): "
+        f"mode {k + 1}, mid-line amplitude {amps[k]:.3g} Ly ≥ δ = {delta:g} Ly"
     )
 
 

@@ -1,0 +1,42 @@
+# Which buckling mode the Fig 16 case shows, from a seed (docs/stability.md, "The visible mode").
+#   snakemake --cores 2 --configfile config/seeded.yaml
+# The Fig 16 case (Lx/Ly 14, y_e Ly/3, r 1.5, θ0 5°) seeded with a clamped-clamped mode
+# shape of amplitude ε Ly, at the fast and the slow ramp, without director viscosity (the
+# paper's equations) and with γ1 = 1000 Pa·s. Each run resolves the growth of its fastest
+# mode (numerics.growth_step_fraction, default 0.2) and ends once a mode is visible
+# (mid-line amplitude δ = output.visibility_amplitude = 0.1 Ly), so thresholds.csv holds
+# the predicted (from the growth rates and ε) and the observed mode and voltage of every
+# run. Branch switching is off: the seed, not the bisected eigenvector, starts the buckle.
+results: results/seeded
+ranks: 1
+voltage_points: 201
+
+sweeps:
+  seeded:
+    case: config/cases/buckling-mode2.yaml
+    set: &seeded
+      numerics.stability: inertia
+      numerics.growth_rates: true
+      numerics.branch_switching: false
+      numerics.stop_at: visible
+      imperfection.0.kind: geometric
+    grid:
+      loading.rate: [10.0, 0.01]
+      material.rotational_viscosity: [0.0, 1000.0]
+      imperfection.0.shape: [mode1, mode2]
+      imperfection.0.amplitude: [0.0001, 0.001, 0.01]
+  seeded_halved:
+    # the middle seed with the nominal steps halved (400 instead of 200 to 9 kV)
+    case: config/cases/buckling-mode2.yaml
+    set:
+      <<: *seeded
+      loading.steps: 400
+    grid:
+      loading.rate: [10.0, 0.01]
+      material.rotational_viscosity: [0.0, 1000.0]
+      imperfection.0.shape: [mode1, mode2]
+      imperfection.0.amplitude: [0.001]
+
+figures:
+  seeded_modes: {kind: seeded_modes, sweeps: [seeded], title: "Fig 16 case: predicted and observed mode from a seed"}
+  seeded_visible: {kind: visible_voltage, sweeps: [seeded], title: "Fig 16 case: visible voltage against the seed"}
