@@ -228,6 +228,56 @@ def seeded_modes(ds: xr.Dataset, out, title=""):
     return write_figure(fig, out, formats=FORMATS, title=title, title_size=9)
 
 
+def seeded_mode_map(ds: xr.Dataset, out, title=""):
+    """Mode selection from a seed (Figs 14, 16): ramp rate × electrode height per panel; a row per
+    seed (shape, amplitude ε), a pair of columns per Lx/Ly: the observed mode (mid-line amplitude
+    first reaching δ) and the predicted one (first to reach ∫ s_k dt = ln(δ/ε)), each cell labelled
+    with its visible voltage [kV]."""
+    sns.set_theme(style="white", context="paper")
+    ratios = ds["aspect_ratio"].values if "aspect_ratio" in ds.dims else [None]
+    seeds = [(sh, a) for sh in ds["shape"].values for a in ds["amplitude"].values]
+    rates, heights = ds["rate"].values, ds["electrode_height"].values
+    fig, axes = new_figure(
+        len(seeds), 2 * len(ratios), figsize=(2.6 * 2 * len(ratios) + 1.4, 2.0 * len(seeds) + 0.4), squeeze=False,
+        layout="constrained",
+    )  # fmt: skip
+    cmap = ListedColormap(["0.85", "tab:blue", "tab:orange", "tab:green", "tab:red"])
+    mesh = None
+    for row, (shape, amp) in enumerate(seeds):
+        for c, ratio in enumerate(ratios):
+            sub = ds.sel(shape=shape, amplitude=amp)
+            if ratio is not None:
+                sub = sub.sel(aspect_ratio=ratio)
+            for k, which in enumerate(("observed", "predicted")):
+                ax = axes[row, 2 * c + k]
+
+                def grid(v, sub=sub):
+                    if v not in sub:
+                        return np.full((len(heights), len(rates)), np.nan)
+                    return sub[v].transpose("electrode_height", "rate").values.astype(float)
+
+                mode, kv = grid(f"{which}_mode"), grid(f"{which}_visible_kV")
+                mesh = ax.pcolormesh(
+                    np.arange(len(rates) + 1), np.arange(len(heights) + 1),
+                    np.clip(np.nan_to_num(mode, nan=0.0), 0, 4), cmap=cmap, vmin=-0.5, vmax=4.5,
+                )  # fmt: skip
+                for i in range(len(heights)):
+                    for j in range(len(rates)):
+                        ax.text(j + 0.5, i + 0.5, f"{_mode_label(mode[i, j])}\n{_kv(kv[i, j])}", ha="center",
+                                va="center", fontsize=6)  # fmt: skip
+                ax.set_xticks(np.arange(len(rates)) + 0.5, [f"{r:g}" for r in rates], fontsize=6)
+                ax.set_yticks(np.arange(len(heights)) + 0.5, [f"{h:.2f}" for h in heights], fontsize=6)
+                ratio_text = rf"$L_x/L_y$ {ratio:g}, " if ratio is not None else ""
+                ax.set_title(f"{which}: {ratio_text}{shape}, ε {amp:g}", fontsize=7)
+                if row == len(seeds) - 1:
+                    ax.set_xlabel("ramp rate [1/s]", fontsize=7)
+                if c == 0 and k == 0:
+                    ax.set_ylabel(AXIS_LABELS["electrode_height"], fontsize=7)
+    cb = fig.colorbar(mesh, ax=axes.ravel().tolist(), ticks=range(5), shrink=0.5)
+    cb.set_label("visible mode (cell text: mode, visible voltage in kV)")
+    return write_figure(fig, out, formats=FORMATS, title=title, title_size=9)
+
+
 def _mode_label(mode) -> str:
     return "–" if not np.isfinite(mode) or mode == 0 else ("mixed" if mode == -3 else f"m{int(mode)}")
 
@@ -427,10 +477,12 @@ def paper_figure(spec: dict, datasets, out, log=None) -> list[Path]:
         paths = seeded_modes(first, out, title=title)
     elif kind == "visible_voltage":
         paths = visible_voltage(first, out, title=title)
+    elif kind == "seeded_mode_map":
+        paths = seeded_mode_map(first, out, title=title)
     else:
         raise ValueError(
             f"figure kind {kind!r} is not one of voltage_response, mode_map, eigenvalue_paths, growth_rates, "
-            "stress_stretch, seeded_modes, visible_voltage"
+            "stress_stretch, seeded_modes, visible_voltage, seeded_mode_map"
         )
     if log:
         Path(log).write_text(f"{kind} from {', '.join(data)} → {', '.join(map(str, paths))}\n")

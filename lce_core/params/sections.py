@@ -289,6 +289,11 @@ class Numerics(Section):
         "instantaneous unstable counts, each unstable mode's growth rate, and the onset and instantaneous critical "
         "points (docs/stability.md); needs numerics.stability other than off",
     )
+    growth_rate_tolerance: Real = param(
+        0.01, "1", "with growth_rates, the relative tolerance of each growth rate (its log-s bisection ends when "
+        "the bracket's geometric mean is this close to both ends); each halving costs one factorisation per mode",
+        ge=1e-5, le=0.5, why="below 1e-5 the bracket is under the round-off of the counts' load; past 0.5 a rate is a guess",
+    )
     growth_step_fraction: Real = param(
         0.2, "1", "with growth_rates, once a mode grows at a finite rate s_max the step is at most this / s_max "
         "(never below the step floor), so the time integration grows the mode instead of stepping past it; "

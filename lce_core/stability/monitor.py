@@ -65,7 +65,11 @@ class StabilityMonitor:
         self._before = None
         # growth of unstable modes (numerics.growth_rates): the rate operator's counts,
         # each unstable mode's rate and mode number, the onset and instantaneous points
-        self.growth = GrowthAnalysis(solver, numerics["stability_eigenvalues"]) if numerics["growth_rates"] else None
+        self.growth = (
+            GrowthAnalysis(solver, numerics["stability_eigenvalues"], numerics["growth_rate_tolerance"])
+            if numerics["growth_rates"]
+            else None
+        )
         self.onset = self.instantaneous = None  # CriticalPoint of each count's first rise
         self.growth_folds = {}  # "onset"/"instantaneous" → load of the first rise to director folds alone
         self.growth_unresolved = {}  # name → unstable director modes when the search for the point ended

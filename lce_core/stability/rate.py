@@ -36,7 +36,6 @@ from lce_core.stability.tangent import RateTangent
 
 RELAXED_FACTOR = 1e-4  # s τ_max where the rate bisections start: a branch keeps ~RELAXED_FACTOR/2 of its modulus
 S_MAX = 1e12  # 1/s: a growth rate beyond this is reported as inf (nothing limits it)
-RATE_RTOL = 1e-2  # relative tolerance of a growth rate
 BRACKET_FACTOR = 1.25  # first half-width (as a factor) of a bracket about the last rate
 MAX_MODES = 2  # growth rates computed per state (the fastest ones): each costs a bisection
 
@@ -56,8 +55,9 @@ class GrowthAnalysis:
     `at(s)` counts modes growing faster than s.
     """
 
-    def __init__(self, solver, n_eigs: int = 4):
+    def __init__(self, solver, n_eigs: int = 4, rtol: float = 1e-2):
         self.solver = solver
+        self.rtol = rtol  # relative tolerance of a growth rate (numerics.growth_rate_tolerance)
         self.s_relaxed = relaxed_rate(solver.constants.branches)
         self.relaxed = StabilityAnalysis(solver, "inertia", n_eigs, tangent=RateTangent(solver, 0.0))
         self.instantaneous = StabilityAnalysis(solver, "inertia", n_eigs, tangent=RateTangent(solver, math.inf))
@@ -89,7 +89,7 @@ class GrowthAnalysis:
 
     def _rate_of(self, k: int, hint, above: float) -> float:
         """sup {s: count(s) ≥ k}, bisected in log s until the bracket's geometric mean is
-        within RATE_RTOL of every point of it (`above`: the rate of mode k - 1, an upper
+        within `rtol` of every point of it (`above`: the rate of mode k - 1, an upper
         bound).
 
         With `hint` (the last state's rate) the bracket starts as hint·[1/F, F] and
@@ -104,7 +104,7 @@ class GrowthAnalysis:
             return math.inf
         if math.isinf(hi):
             hi = S_MAX
-        width = 2.0 * math.log1p(RATE_RTOL)
+        width = 2.0 * math.log1p(self.rtol)
         while math.log(hi / lo) > width:
             mid = math.sqrt(lo * hi)
             if self.at(mid) >= k:
