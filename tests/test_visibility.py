@@ -100,7 +100,8 @@ def test_a_run_stopped_at_visible_ends_at_the_first_step_with_a_mode_past_delta(
     code, status = run_case(case, tmp_path / "run", comm=MPI.COMM_SELF, write_fields=False)
     assert code == EXIT_OK and status.startswith("visible at"), status
     ds = load_history(tmp_path / "run" / "history.nc")
-    amps = np.abs(modal_amplitudes(ds["x"].values, ds["midline_deflection"].values)).max(axis=1) / case.Ly
+    shape = modal_amplitudes(ds["x"].values, ds["midline_deflection"].values) / case.Ly + [0.01, 0, 0, 0]
+    amps = np.abs(shape).max(axis=1)  # of the shape: the seed's amplitude and the displacement's
     assert amps[-1] >= delta > amps[-2]
     phi = ds["phi"].values
     assert phi[-1] < 0.99 * case.loading["phi_max"]  # it stopped early
@@ -116,3 +117,23 @@ def test_stop_at_visible_needs_a_mid_line_and_no_spectrum():
         load_case("config/cases/freedericksz-published.yaml", {"numerics.stop_at": "visible"})
     case = load_case("config/cases/buckling-published.yaml", {"numerics.stop_at": "visible", "numerics.stability": "off"})
     assert case.numerics["stop_at"] == "visible"
+
+
+def test_the_observed_amplitude_is_the_shape_s_seed_plus_displacement():
+    """A geometric seed is part of the mid-line's shape, not of its displacement: a
+    displacement growing against a seed of ε crosses δ only once it exceeds δ + ε, and one
+    that cancels the seed never does."""
+    x = np.linspace(0.0, 2.0, 101)
+    phi = clamped_modes(x, 2.0, 4)
+    phi /= np.abs(phi).max(axis=1, keepdims=True)
+    t, load, _, _ = _history()
+    eps, delta = 1e-3, 1e-2
+    u = -1e-4 * np.exp(S1 * np.maximum(t - T0, 0.0))  # mode 1, against the seed
+    seeded = np.array([eps, 0.0, 0.0, 0.0])
+    _, alone = observed_visible(load, x, u[:, None] * phi[0], delta)
+    mode, v = observed_visible(load, x, u[:, None] * phi[0], delta, seeded=seeded)
+    assert mode == 1
+    assert v == pytest.approx(RAMP * (T0 + math.log((delta + eps) / 1e-4) / S1), rel=1e-3)
+    assert v > alone
+    cancel = np.full_like(t, -eps)[:, None] * phi[0]
+    assert observed_visible(load, x, cancel, delta, seeded=seeded)[0] == 0

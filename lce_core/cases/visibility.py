@@ -47,11 +47,16 @@ def _crossing(load, y, level) -> float:
     return float(load[i - 1] + (level - y0) / (y1 - y0) * (load[i] - load[i - 1]))
 
 
-def observed_visible(load, x, deflection, delta: float, n_modes: int = 4) -> tuple[int, float]:
+def observed_visible(load, x, deflection, delta: float, n_modes: int = 4, seeded=None) -> tuple[int, float]:
     """(mode, load) of the first mode whose mid-line amplitude reaches `delta` (units of
-    `deflection`); (0, NaN) if none does. The amplitude grows exponentially, so the
-    crossing is interpolated in log amplitude."""
-    amps = np.abs(modal_amplitudes(x, deflection, n_modes))
+    `deflection`); (0, NaN) if none does. The amplitude is that of the mid-line's shape, the
+    displacement's `modal_amplitudes` plus `seeded` (the seed's amplitude of each mode, as
+    `seeds_vector`, in the same units): a geometric seed is part of the shape but not of
+    the displacement. It grows exponentially, so the crossing is interpolated in log amplitude."""
+    amps = modal_amplitudes(x, deflection, n_modes)
+    if seeded is not None:
+        amps = amps + np.asarray(seeded, float)[None, :n_modes]
+    amps = np.abs(amps)
     best = (0, math.nan)
     tiny = 1e-300
     for k in range(n_modes):
@@ -98,13 +103,24 @@ def seeds(parameters: dict) -> dict:
     return out
 
 
+def seeds_vector(parameters: dict, n_modes: int = 4) -> np.ndarray:
+    """The seed amplitude of modes 1 … n_modes (fractions of Ly; 0 where unseeded): `seeds` as an array."""
+    out = np.zeros(n_modes)
+    for n, eps in seeds(parameters).items():
+        if n <= n_modes:
+            out[n - 1] = eps
+    return out
+
+
 def visibility_thresholds(ds, load) -> dict:
     """observed_mode / observed_visible_kV from the mid-line, and, with growth rates and a
     seeded mode, predicted_mode / predicted_visible_kV (`load` in kV)."""
     parameters = json.loads(ds.attrs["parameters_json"])
     delta = float(parameters.get("output.visibility_amplitude", 0.1))  # runs from before the field: its default
     Ly = ds.attrs["param_geometry_Lx"] / ds.attrs["param_geometry_aspect_ratio"]
-    mode, v = observed_visible(load, ds["x"].values, ds["midline_deflection"].values, delta * Ly)
+    mode, v = observed_visible(
+        load, ds["x"].values, ds["midline_deflection"].values, delta * Ly, seeded=seeds_vector(parameters) * Ly
+    )
     out = {"observed_mode": mode, "observed_visible_kV": v}
     seeded = seeds(parameters)
     if "growth_rates" in ds and seeded:

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 from mpi4py import MPI
 
-from lce_core.cases.visibility import modal_amplitudes
+from lce_core.cases.visibility import modal_amplitudes, seeds_vector
 from lce_core.run import checkpoint
 from lce_core.run.fields import FieldWriter
 from lce_core.run.history import history_dataset, write_history
@@ -508,9 +508,11 @@ def _stop_at(solver, stability) -> Outcome | None:
 
 def _visible(solver, case, deflection) -> Outcome | None:
     """End the run once a buckling mode is visible: its mid-line amplitude (the projection of
-    `deflection` [m] on the clamped-clamped shapes, as in the observed_visible_kV threshold)
-    has reached δ Ly, δ = output.visibility_amplitude (numerics.stop_at = visible)."""
-    amps = np.abs(modal_amplitudes(solver.setup.midline_x(), np.asarray(deflection)[None, :]))[0] / case.Ly
+    `deflection` [m] on the clamped-clamped shapes plus a geometric seed's, as in the
+    observed_visible_kV threshold) has reached δ Ly, δ = output.visibility_amplitude
+    (numerics.stop_at = visible)."""
+    amps = modal_amplitudes(solver.setup.midline_x(), np.asarray(deflection)[None, :])[0] / case.Ly
+    amps = np.abs(amps + seeds_vector({"imperfection": case.imperfection}, amps.size))
     k = int(np.argmax(amps))
     delta = case.output["visibility_amplitude"]
     if amps[k] < delta:
