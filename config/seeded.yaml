@@ -4,9 +4,9 @@
 # shape of amplitude ε Ly, at the fast and the slow ramp, without director viscosity (the
 # paper's equations) and with γ1 = 1000 Pa·s. Each run resolves the growth of its fastest
 # mode (numerics.growth_step_fraction, default 0.2) and ends once a mode is visible
-# (mid-line amplitude δ = output.visibility_amplitude = 0.1 Ly), so thresholds.csv holds
-# the predicted (from the growth rates and ε) and the observed mode and voltage of every
-# run. Branch switching is off: the seed, not the bisected eigenvector, starts the buckle.
+# (it stops at twice δ = output.visibility_amplitude = 0.1 Ly), so thresholds.csv holds
+# the predicted (the perfect run's forced amplitudes plus the seed grown at the run's
+# growth rates) and the observed mode and voltage of every run. Branch switching is off: the seed, not the bisected eigenvector, starts the buckle.
 results: results/seeded
 ranks: 1
 voltage_points: 201
@@ -24,7 +24,9 @@ sweeps:
       loading.rate: [10.0, 0.01]
       material.rotational_viscosity: [0.0, 1000.0]
       imperfection.0.shape: [mode1, mode2]
-      imperfection.0.amplitude: [0.0001, 0.001, 0.01]
+      # 0: the perfect case on the same path, whose forced mid-line amplitudes the
+      # prediction of every seeded run adds to its grown seed (docs/stability.md)
+      imperfection.0.amplitude: [0.0, 0.0001, 0.001, 0.01]
   seeded_halved:
     # the middle seed with the nominal steps halved (400 instead of 200 to 9 kV)
     case: config/cases/buckling-mode2.yaml
@@ -35,7 +37,7 @@ sweeps:
       loading.rate: [10.0, 0.01]
       material.rotational_viscosity: [0.0, 1000.0]
       imperfection.0.shape: [mode1, mode2]
-      imperfection.0.amplitude: [0.001]
+      imperfection.0.amplitude: [0.0, 0.001]
 
 figures:
   seeded_modes: {kind: seeded_modes, sweeps: [seeded], title: "Fig 16 case: predicted and observed mode from a seed"}

@@ -387,3 +387,60 @@ def test_nothing_grows_faster_than_s_max_on_the_fig16_case_past_its_onset():
     assert growth.at(S_MAX) == 0
     rates = growth.growth_rates(2)
     assert np.all(np.isfinite(rates)) and rates[0] > rates[1] > 0
+
+
+class _Spectrum:
+    """𝒦(s) of modes with known rates: count(s) = #{k: s_k > s}; its eigenvalues nearest zero are
+    log(s/s_k) (each crossing zero at s_k), so `mode_of` can say which rate it sits at."""
+
+    def __init__(self, rates):
+        self.rates = list(rates)
+        self.calls = {"count": 0, "eigen": 0}
+        self.tangent = type("T", (), {"s": 1.0})()
+
+    def assess(self, eigen=False):
+        from lce_core.stability.analysis import Assessment
+
+        s = self.tangent.s
+        self.calls["eigen" if eigen else "count"] += 1
+        values = sorted((math.log(s / r) for r in self.rates), key=abs)[:2]
+        count = sum(1 for r in self.rates if r > s)
+        return Assessment(count, np.array(values), 0.0, [np.array([v]) for v in values], list(values), None)
+
+
+def _growth_on(spectrum, rtol=1e-2):
+    from lce_core.stability.rate import GrowthAnalysis
+
+    g = GrowthAnalysis.__new__(GrowthAnalysis)
+    g.solver = type("S", (), {"t": 0.0})()
+    g.rtol, g.s_relaxed, g._rate, g.factorisations = rtol, 1e-6, spectrum, 0
+    g._eigen_at, g._past = {}, []
+    return g
+
+
+def test_extrapolated_brackets_and_kept_eigenpairs_find_the_rates_in_fewer_factorisations():
+    """Two modes whose rates grow exponentially in time: every rate is found within the
+    tolerance, its eigenpair is the one crossing zero there, and from the third state on
+    (two past states to extrapolate from) the bisections cost fewer factorisations than about
+    the last rate alone; `mode_of` factorises nothing of its own."""
+    rtol = 1e-2
+    spectrum = _Spectrum([1.0, 0.1])
+    g = _growth_on(spectrum, rtol)
+    last, costs = None, []
+    for step in range(8):
+        g.solver.t = 0.1 * step
+        spectrum.rates = [1.0 * math.exp(3.0 * g.solver.t), 0.1 * math.exp(2.0 * g.solver.t)]
+        before = dict(spectrum.calls)
+        rates = g.growth_rates(2, last)
+        for k, (got, want) in enumerate(zip(rates, spectrum.rates), start=1):
+            assert abs(math.log(got / want)) <= math.log1p(rtol)
+            lam, vec = g.mode_of(k, got)
+            assert abs(lam) <= 2 * math.log1p(rtol) and vec is not None  # at an end of the final bracket
+        assert spectrum.calls["eigen"] - before["eigen"] <= 2  # the last halvings' eigenpairs only
+        costs.append(sum(spectrum.calls.values()) - sum(before.values()))
+        last = rates
+    plain = _growth_on(_Spectrum(spectrum.rates))
+    plain.solver.t = g.solver.t
+    plain_rates = plain.growth_rates(2, [r * math.exp(-0.3 if k == 0 else -0.2) for k, r in enumerate(last)])
+    assert np.allclose(np.log(plain_rates / last), 0.0, atol=2 * rtol)
+    assert max(costs[2:]) < sum(plain._rate.calls.values())  # extrapolated: fewer than about the last rate

@@ -7,7 +7,13 @@ import numpy as np
 import pytest
 
 from lce_core.cases.thresholds import clamped_modes
-from lce_core.cases.visibility import amplification, modal_amplitudes, observed_visible, predicted_visible
+from lce_core.cases.visibility import (
+    amplification,
+    modal_amplitudes,
+    observed_visible,
+    predicted_visible,
+    superposed_visible,
+)
 
 RAMP = 1000.0  # V/s
 S1, S2 = 40.0, 25.0  # 1/s: growth rates of modes 1 and 2 from t0 on
@@ -73,8 +79,8 @@ def test_modal_amplitudes_recover_a_seeded_shape_and_the_observed_crossing():
 
 def test_a_run_stopped_at_visible_ends_at_the_first_step_with_a_mode_past_delta(tmp_path):
     """A coarse clamped bilayer seeded with 1e-2 Ly of mode 1 ends (status `visible`) at the
-    first step where a mode's mid-line amplitude reaches δ; the step before is below it, and the
-    observed visible voltage lies between the two."""
+    first step where a mode's mid-line amplitude reaches 2δ; the step before is below it, and the
+    observed visible voltage (amplitude δ) lies before it."""
     import json
 
     from mpi4py import MPI
@@ -83,7 +89,7 @@ def test_a_run_stopped_at_visible_ends_at_the_first_step_with_a_mode_past_delta(
     from lce_core.params.case import load_case
     from lce_core.run.runner import EXIT_OK, run_case
 
-    delta = 0.05
+    delta = 0.025
     case = load_case(
         "config/cases/buckling-published.yaml",
         {
@@ -102,11 +108,11 @@ def test_a_run_stopped_at_visible_ends_at_the_first_step_with_a_mode_past_delta(
     ds = load_history(tmp_path / "run" / "history.nc")
     shape = modal_amplitudes(ds["x"].values, ds["midline_deflection"].values) / case.Ly + [0.01, 0, 0, 0]
     amps = np.abs(shape).max(axis=1)  # of the shape: the seed's amplitude and the displacement's
-    assert amps[-1] >= delta > amps[-2]
+    assert amps[-1] >= 2 * delta > amps[-2]
     phi = ds["phi"].values
     assert phi[-1] < 0.99 * case.loading["phi_max"]  # it stopped early
     out = run_thresholds(ds)
-    assert phi[-2] / 1e3 <= out["observed_visible_kV"] <= phi[-1] / 1e3
+    assert phi[0] < out["observed_visible_kV"] * 1e3 < phi[-1]
     assert json.loads(ds.attrs["parameters_json"])["numerics.stop_at"] == "visible"
 
 
@@ -137,3 +143,34 @@ def test_the_observed_amplitude_is_the_shape_s_seed_plus_displacement():
     assert v > alone
     cancel = np.full_like(t, -eps)[:, None] * phi[0]
     assert observed_visible(load, x, cancel, delta, seeded=seeded)[0] == 0
+
+
+def test_a_seed_superposed_on_the_perfect_path_arrives_when_the_sum_reaches_delta():
+    """The perfect run's forced mode-1 amplitude f(t) = -c t² plus a seed ε growing at s from
+    T0: the prediction is where |f + ε e^{s (t - T0)}| first reaches δ, to the interpolation;
+    a seed with the forcing arrives earlier than one against it, both before the forcing
+    alone, and with no forcing it is the seed-alone formula."""
+    x = np.linspace(0.0, 2.0, 101)
+    phi = clamped_modes(x, 2.0, 4)
+    phi /= np.abs(phi).max(axis=1, keepdims=True)
+    t, load, rates, modes = _history(n=4001)
+    delta, c = 1e-2, 8e-3  # the forcing alone reaches δ at t = 1.118
+    forced = -c * t**2
+    perfect = {"time": t, "x": x, "deflection": forced[:, None] * phi[0]}
+    seeded = {"time": t, "load": load, "rates": rates, "modes": modes}
+    grow = np.exp(S1 * np.maximum(t - T0, 0.0))
+
+    def truth(eps):
+        i = int(np.argmax(np.abs(forced + eps * grow) >= delta))
+        return load[i]
+
+    _, alone = observed_visible(load, x, perfect["deflection"], delta)
+    for eps in (1e-4, -1e-4, 1e-3):
+        mode, v = superposed_visible(seeded, perfect, [eps, 0, 0, 0], delta)
+        assert mode == 1 and v == pytest.approx(truth(eps), abs=2 * RAMP * (t[1] - t[0]))
+    with_it = superposed_visible(seeded, perfect, [-1e-4, 0, 0, 0], delta)[1]
+    against = superposed_visible(seeded, perfect, [1e-4, 0, 0, 0], delta)[1]
+    assert with_it < against < alone
+    quiet = {"time": t, "x": x, "deflection": np.zeros((t.size, x.size))}
+    mode, v = superposed_visible(seeded, quiet, [1e-5, 0, 0, 0], delta)
+    assert (mode, v) == (1, pytest.approx(predicted_visible(load, t, rates, modes, {1: 1e-5}, delta)[1], rel=1e-9))

@@ -12,6 +12,7 @@ import xarray as xr
 
 from lce_core.analysis import columns
 from lce_core.cases import case_type
+from lce_core.cases.visibility import seeds_vector, superposed_visible
 from lce_core.params import declaration, units_of
 from lce_core.study.sweeps import axis_name
 
@@ -115,6 +116,7 @@ def aggregate(sweep: str, runs: list[dict], paths: list, n_points: int = 121):
         row.update(r["params"])
         row.update(run_thresholds(h))
         rows.append(row)
+    _superpose_seeds(rows, runs, hist)
     table = pd.DataFrame(rows)
     _thresholds_as_data(ds, table, runs, axes, axis_values, load)
     # per-step spectra of the stability analysis, padded to the longest run and the most columns
@@ -143,6 +145,39 @@ def aggregate(sweep: str, runs: list[dict], paths: list, n_points: int = 121):
         "thresholds_json": table.to_json(orient="records"),
     }
     return ds, table
+
+
+def _superpose_seeds(rows, runs, hist):
+    """The predicted visibility of every seeded run with growth rates whose sweep has the
+    perfect case on the same path (every override equal but the imperfection's): the
+    perfect run's forced mid-line amplitudes plus the seed grown at the run's rates
+    (`lce_core.cases.visibility.superposed_visible`), in place of the seed alone."""
+
+    def path(run):
+        return {k: v for k, v in run["overrides"].items() if not k.startswith("imperfection.")}
+
+    perfect = [
+        (r, h)
+        for r, h in zip(runs, hist)
+        if "midline_deflection" in h and h.sizes.get("time", 0) > 1 and not json.loads(h.attrs.get("param_imperfection", "[]"))
+    ]
+    for row, r, h in zip(rows, runs, hist):
+        if "growth_rates" not in h or "midline_deflection" not in h or h.sizes.get("time", 0) < 2:
+            continue
+        parameters = json.loads(h.attrs["parameters_json"])
+        eps = seeds_vector(parameters)
+        ref = next((hp for rp, hp in perfect if path(rp) == path(r)), None)
+        if not eps.any() or ref is None:
+            continue
+        Ly = h.attrs["param_geometry_Lx"] / h.attrs["param_geometry_aspect_ratio"]
+        delta = float(parameters.get("output.visibility_amplitude", 0.1))
+        seeded = {
+            "time": h["time"].values, "load": h["phi"].values / 1e3, "rates": h["growth_rates"].values,
+            "modes": h["growth_modes"].values,
+        }  # fmt: skip
+        forced = {"time": ref["time"].values, "x": ref["x"].values, "deflection": ref["midline_deflection"].values}
+        mode, v = superposed_visible(seeded, forced, eps * Ly, delta * Ly)
+        row.update(predicted_mode=mode, predicted_visible_kV=v, predicted_from="perfect run and seed")
 
 
 def _axis_attrs(runs, axis) -> dict:

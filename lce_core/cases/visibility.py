@@ -91,6 +91,33 @@ def predicted_visible(load, time, rates, modes, seeds: dict, delta: float) -> tu
     return best
 
 
+def superposed_visible(seeded: dict, perfect: dict, eps, delta: float, n_modes: int = 4) -> tuple[int, float]:
+    """(mode, load) of the first mode predicted to reach `delta` in a seeded run, by linear
+    superposition about the perfect case's path: P_k(t) = a_k(t) + ε_k exp A_k(t).
+
+    a_k is the perfect run's mid-line amplitude of mode k (what the loading itself forces:
+    the θ0 tilt drives mode 2, the bilayer's bending mode 1), interpolated in time;
+    ε_k exp A_k the seed grown at the seeded run's own growth rates. Without a forced part
+    this is A_k = ln(δ/ε_k) (`predicted_visible`). `seeded` and `perfect` hold the arrays
+    time, load, x, deflection (and, for the seeded run, rates and modes); `eps` the seed's
+    amplitude of each mode and `delta` in the deflection's units. Past the perfect run's
+    end nothing is predicted; (0, NaN) if no mode gets there before.
+    """
+    t = np.asarray(seeded["time"], float)
+    forced = modal_amplitudes(perfect["x"], perfect["deflection"], n_modes)
+    tp = np.asarray(perfect["time"], float)
+    best = (0, math.nan)
+    for k in range(n_modes):
+        a = np.interp(t, tp, forced[:, k], right=np.nan)
+        eps_k = float(np.asarray(eps, float)[k]) if k < len(eps) else 0.0
+        grown = eps_k * np.exp(amplification(t, seeded["rates"], seeded["modes"], k + 1)) if eps_k else 0.0
+        amp = np.abs(a + grown)
+        v = _crossing(seeded["load"], np.log(np.maximum(np.nan_to_num(amp, nan=0.0), 1e-300)), math.log(delta))
+        if math.isfinite(v) and not v >= best[1]:
+            best = (k + 1, v)
+    return best
+
+
 def seeds(parameters: dict) -> dict:
     """{mode n: ε_n} of a run's geometric mode-shape imperfections (fractions of Ly; entries
     of one shape add)."""
@@ -127,5 +154,5 @@ def visibility_thresholds(ds, load) -> dict:
         mode, v = predicted_visible(
             load, ds["time"].values, ds["growth_rates"].values, ds["growth_modes"].values, seeded, delta
         )
-        out.update(predicted_mode=mode, predicted_visible_kV=v)
+        out.update(predicted_mode=mode, predicted_visible_kV=v, predicted_from="seed alone")
     return out

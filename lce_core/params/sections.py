@@ -304,7 +304,7 @@ class Numerics(Section):
         "never", "", "end the run (status `unstable`) at an instability the stability analysis names: never; "
         "critical (its critical point: buckling or pull-in); pullin (the first localised mode, after any "
         "buckling); both need numerics.stability other than off. visible (status `visible`): once a buckling "
-        "mode's mid-line amplitude reaches output.visibility_amplitude (case types with a mid-line: buckling)",
+        "mode's mid-line amplitude reaches twice output.visibility_amplitude (case types with a mid-line: buckling)",
     )
     # fmt: on
 

@@ -506,20 +506,25 @@ def _stop_at(solver, stability) -> Outcome | None:
     )
 
 
+# stop_at = visible ends a run at this multiple of δ: a seed that delays the buckle is compared
+# (lce_core.analysis.aggregate, superposition) with its perfect run's path past δ
+VISIBLE_STOP = 2.0
+
+
 def _visible(solver, case, deflection) -> Outcome | None:
-    """End the run once a buckling mode is visible: its mid-line amplitude (the projection of
-    `deflection` [m] on the clamped-clamped shapes plus a geometric seed's, as in the
-    observed_visible_kV threshold) has reached δ Ly, δ = output.visibility_amplitude
-    (numerics.stop_at = visible)."""
+    """End the run once a buckling mode is well visible: its mid-line amplitude (the projection
+    of `deflection` [m] on the clamped-clamped shapes plus a geometric seed's, as in the
+    observed_visible_kV threshold) has reached VISIBLE_STOP δ Ly, δ =
+    output.visibility_amplitude (numerics.stop_at = visible)."""
     amps = modal_amplitudes(solver.setup.midline_x(), np.asarray(deflection)[None, :])[0] / case.Ly
     amps = np.abs(amps + seeds_vector({"imperfection": case.imperfection}, amps.size))
     k = int(np.argmax(amps))
     delta = case.output["visibility_amplitude"]
-    if amps[k] < delta:
+    if amps[k] < VISIBLE_STOP * delta:
         return None
     return Outcome(
         f"visible at {_load_label(solver, solver.setup.load_value(solver.t))} (numerics.stop_at = visible): "
-        f"mode {k + 1}, mid-line amplitude {amps[k]:.3g} Ly ≥ δ = {delta:g} Ly"
+        f"mode {k + 1}, mid-line amplitude {amps[k]:.3g} Ly ≥ {VISIBLE_STOP:g} δ = {VISIBLE_STOP * delta:g} Ly"
     )
 
 

@@ -570,6 +570,8 @@ class StabilityMonitor:
             "negative_modes": None if modes is None else [arr(v) for v in modes],
             "negative_count": self.analysis.negative_count,
             "growth": self._growth,
+            # the rates' extrapolation: a resumed run brackets them as the uninterrupted one
+            "growth_past": None if self.growth is None else [(t, r.copy()) for t, r in self.growth._past],
             "onset": None if self.onset is None else self._point_state(self.onset),
             "instantaneous": None if self.instantaneous is None else self._point_state(self.instantaneous),
             "growth_folds": dict(self.growth_folds),
@@ -597,6 +599,8 @@ class StabilityMonitor:
         self.analysis.negative_modes = None if modes is None else [vec(a) for a in modes]
         self.analysis.negative_count = state.get("negative_count", -1)
         self._growth = state.get("growth")
+        if self.growth is not None:
+            self.growth._past = list(state.get("growth_past") or [])
         self.growth_folds = dict(state.get("growth_folds", {}))
         self.growth_unresolved = dict(state.get("growth_unresolved", {}))
         for name in ("onset", "instantaneous"):
