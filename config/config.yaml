@@ -30,6 +30,14 @@ sweeps:
     case: config/cases/buckling-mode2.yaml
     set: {geometry.nx: 56, geometry.ny: 4, loading.steps: 120, loading.phi_max: 5400.0}
     grid: {loading.rate: [10.0, 0.01], geometry.electrode_height: [0.3333333333333333, 0.5]}
+  seeded_quick:
+    # the visible mode from a seed (config/seeded.yaml, coarse): the perfect case and a
+    # mode-1 seed of 1e-3 Ly at the fast and the slow ramp, each ending once a mode is visible
+    case: config/cases/buckling-mode2.yaml
+    set: {geometry.nx: 56, geometry.ny: 4, loading.steps: 120, loading.phi_max: 5400.0, numerics.stability: inertia,
+          numerics.growth_rates: true, numerics.branch_switching: false, numerics.stop_at: visible,
+          imperfection.0.kind: geometric, imperfection.0.shape: mode1}
+    grid: {loading.rate: [10.0, 0.01], imperfection.0.amplitude: [0.0, 0.001]}
   uniaxial:
     case: config/cases/uniaxial-paper.yaml
     set: {loading.steps: 30, geometry.nx: 10, geometry.ny: 2}
@@ -62,6 +70,10 @@ figures:
     kind: mode_map
     sweeps: [buckling_modes]
     title: "Critical mode from the tangent, Lx/Ly = 14 (coarse; Figs 14, 16)"
+  seeded_amplitudes:
+    kind: mode_amplitudes
+    sweeps: [seeded_quick]
+    title: "Mode amplitudes of the mid-line shape, perfect and seeded (coarse; Figs 14, 16)"
   buckling_eigenvalues:
     kind: eigenvalue_paths
     sweeps: [buckling_modes]

@@ -121,7 +121,9 @@ def test_stop_at_visible_needs_a_mid_line_and_no_spectrum():
 
     with pytest.raises(ParameterError, match=r"numerics.stop_at = visible needs a mid-line deflection.*buckling"):
         load_case("config/cases/freedericksz-published.yaml", {"numerics.stop_at": "visible"})
-    case = load_case("config/cases/buckling-published.yaml", {"numerics.stop_at": "visible", "numerics.stability": "off"})
+    case = load_case(
+        "config/cases/buckling-published.yaml", {"numerics.stop_at": "visible", "numerics.stability": "off"}
+    )
     assert case.numerics["stop_at"] == "visible"
 
 

@@ -12,7 +12,7 @@ import xarray as xr
 
 from lce_core.analysis import columns
 from lce_core.cases import case_type
-from lce_core.cases.visibility import seeds_vector, superposed_visible
+from lce_core.cases.visibility import modal_amplitudes, seeds_vector, superposed_visible
 from lce_core.params import declaration, units_of
 from lce_core.study.sweeps import axis_name
 
@@ -136,6 +136,7 @@ def aggregate(sweep: str, runs: list[dict], paths: list, n_points: int = 121):
         attrs = dict(have[0][name].attrs)
         attrs["long_name"] = "raw history: " + attrs.get("long_name", "")
         ds[f"raw_{name}"] = (("run", "step", dim), raw, attrs)
+    _mode_amplitudes_as_data(ds, hist, nmax)
     ds.attrs = {
         "sweep": sweep,
         "title": f"sweep {sweep}",
@@ -145,6 +146,35 @@ def aggregate(sweep: str, runs: list[dict], paths: list, n_points: int = 121):
         "thresholds_json": table.to_json(orient="records"),
     }
     return ds, table
+
+
+def _mode_amplitudes_as_data(ds, hist, nmax: int, n_modes: int = 4):
+    """raw_mode_amplitudes (run, step, shape_mode): the mid-line shape's amplitude of each
+    clamped-clamped mode (the seed's and the displacement's, signed, in Ly), where the runs
+    record a mid-line deflection."""
+    if not any("midline_deflection" in h for h in hist):
+        return
+    raw = np.full((len(hist), nmax, n_modes), np.nan)
+    deltas = np.full(len(hist), np.nan)
+    for i, h in enumerate(hist):
+        if "midline_deflection" not in h or not h.sizes.get("time", 0):
+            continue
+        Ly = h.attrs["param_geometry_Lx"] / h.attrs["param_geometry_aspect_ratio"]
+        parameters = json.loads(h.attrs["parameters_json"])
+        deltas[i] = float(parameters.get("output.visibility_amplitude", 0.1))
+        seeded = seeds_vector(parameters, n_modes)
+        amps = modal_amplitudes(h["x"].values, h["midline_deflection"].values, n_modes) / Ly + seeded
+        raw[i, : h.sizes["time"]] = amps
+    ds["raw_mode_amplitudes"] = (
+        ("run", "step", "shape_mode"),
+        raw,
+        {"units": "1 (Ly)", "long_name": "raw history: amplitude of clamped-clamped mode k in the mid-line shape "
+         "(seed and displacement, max |phi_k| = 1), in units of Ly"},
+    )  # fmt: skip
+    ds.coords["shape_mode"] = ("shape_mode", np.arange(1, n_modes + 1), {"long_name": "clamped-clamped mode number"})
+    ds["run_visibility_amplitude"] = (
+        ("run",), deltas, {"units": "1 (Ly)", "long_name": "visibility amplitude δ of each run (output.visibility_amplitude)"}
+    )  # fmt: skip
 
 
 def _superpose_seeds(rows, runs, hist):
@@ -159,7 +189,9 @@ def _superpose_seeds(rows, runs, hist):
     perfect = [
         (r, h)
         for r, h in zip(runs, hist)
-        if "midline_deflection" in h and h.sizes.get("time", 0) > 1 and not json.loads(h.attrs.get("param_imperfection", "[]"))
+        if "midline_deflection" in h
+        and h.sizes.get("time", 0) > 1
+        and not json.loads(h.attrs.get("param_imperfection", "[]"))
     ]
     for row, r, h in zip(rows, runs, hist):
         if "growth_rates" not in h or "midline_deflection" not in h or h.sizes.get("time", 0) < 2:

@@ -162,6 +162,7 @@ def mode_map(ds: xr.Dataset, out, title=""):
     cb.set_label("critical mode (0: none or mixed; 4: 4 and above)")
     return write_figure(fig, out, formats=FORMATS, title=title, title_size=9)
 
+
 def _seed_cells(ds: xr.Dataset):
     """The panels (ramp rate × γ1) of a seeded sweep (axes rate, rotational_viscosity, shape,
     amplitude), each a function of (shape, amplitude) → the threshold `v` there."""
@@ -221,7 +222,10 @@ def seeded_modes(ds: xr.Dataset, out, title=""):
             ax.set_xticks(np.arange(len(amps)) + 0.5, [f"{a:g}" for a in amps])
             ax.set_yticks(np.arange(len(shapes)) + 0.5, [str(s) for s in shapes])
             ax.set_xlabel(AXIS_LABELS["amplitude"])
-            head = [f"rate {rate:g} 1/s" if rate is not None else "", rf"$\gamma_1$ = {gamma:g} Pa s" if gamma is not None else ""]
+            head = [
+                f"rate {rate:g} 1/s" if rate is not None else "",
+                rf"$\gamma_1$ = {gamma:g} Pa s" if gamma is not None else "",
+            ]
             ax.set_title(", ".join(h for h in head if h), fontsize=9)
     cb = fig.colorbar(mesh, ax=axes.ravel().tolist(), ticks=range(5))
     cb.set_label("observed mode (cell text: observed / predicted, kV; hatched: they differ)")
@@ -276,6 +280,34 @@ def seeded_mode_map(ds: xr.Dataset, out, title=""):
     cb = fig.colorbar(mesh, ax=axes.ravel().tolist(), ticks=range(5), shrink=0.5)
     cb.set_label("visible mode (cell text: mode, visible voltage in kV)")
     return write_figure(fig, out, formats=FORMATS, title=title, title_size=9)
+
+
+def mode_amplitudes(datasets: dict, out, title=""):
+    """|amplitude| of the clamped-clamped modes 1-3 in the mid-line shape [Ly] against voltage
+    (log scale), a panel per run, with the visibility amplitude δ: which mode the shape shows,
+    and whether it grows (a straight rise on the log axis) or is forced (a slow one)."""
+    sns.set_theme(style="whitegrid", context="paper")
+    panels = [
+        (name, ds, i) for name, ds in datasets.items() if "raw_mode_amplitudes" in ds for i in range(ds.sizes["run"])
+    ]
+    fig, axes = new_figure(1, max(len(panels), 1), figsize=(3.4 * max(len(panels), 1), 3.2), squeeze=False, sharey=True)
+    for ax, (name, ds, i) in zip(axes[0], panels):
+        kv = ds["raw_phi"].values[i] / 1e3
+        amps = ds["raw_mode_amplitudes"].values[i]
+        for k in range(min(3, amps.shape[1])):
+            ax.plot(kv, np.abs(amps[:, k]), lw=1.0, color=f"C{k}", label=f"mode {k + 1}")
+        rows = json.loads(ds.attrs.get("thresholds_json", "[]") or "[]")
+        ax.set_yscale("log")
+        ax.set_ylim(1e-5, 1.0)
+        ax.set_xlabel(r"$\phi$ [kV]")
+        ax.set_title(f"{name}\n{ds['run'].values[i].replace('__', ', ')}", fontsize=8)
+        row = next((r for r in rows if r.get("run") == ds["run"].values[i]), {})
+        if np.isfinite(v := float(row.get("observed_visible_kV") or np.nan)):
+            ax.axvline(v, color="k", ls=":", lw=0.8, label=f"visible: mode {row.get('observed_mode')}")
+        ax.axhline(float(ds["run_visibility_amplitude"].values[i]), color="0.4", ls="--", lw=0.8, label=r"$\delta$")
+    axes[0, 0].set_ylabel(r"|mode amplitude| in the mid-line shape [$L_y$]")
+    axes[0, -1].legend(fontsize=6)
+    return write_figure(fig, out, formats=FORMATS, title=title, title_size=10)
 
 
 def _mode_label(mode) -> str:
@@ -477,12 +509,14 @@ def paper_figure(spec: dict, datasets, out, log=None) -> list[Path]:
         paths = seeded_modes(first, out, title=title)
     elif kind == "visible_voltage":
         paths = visible_voltage(first, out, title=title)
+    elif kind == "mode_amplitudes":
+        paths = mode_amplitudes(data, out, title=title)
     elif kind == "seeded_mode_map":
         paths = seeded_mode_map(first, out, title=title)
     else:
         raise ValueError(
             f"figure kind {kind!r} is not one of voltage_response, mode_map, eigenvalue_paths, growth_rates, "
-            "stress_stretch, seeded_modes, visible_voltage, seeded_mode_map"
+            "stress_stretch, seeded_modes, visible_voltage, seeded_mode_map, mode_amplitudes"
         )
     if log:
         Path(log).write_text(f"{kind} from {', '.join(data)} → {', '.join(map(str, paths))}\n")
