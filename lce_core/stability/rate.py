@@ -38,8 +38,8 @@ RELAXED_FACTOR = 1e-4  # s τ_max where the rate bisections start: a branch keep
 S_MAX = 1e12  # 1/s: a growth rate beyond this is reported as inf (nothing limits it)
 BRACKET_FACTOR = 1.25  # first half-width (as a factor) of a bracket about the last rate
 # ... and about a rate extrapolated from the last two states: on the Fig 16 case at 0.01 1/s
-# the mode-1 rate is within 2-9 % of its log-linear extrapolation from 0.95 kV on (a step
-# moves it by 5-45 %)
+# (45 V steps) the mode-1 rate is within 2-9 % of its log-linear extrapolation from 1 kV on,
+# where a step moves it by 6-40 %
 PREDICTED_FACTOR = 1.1
 EXTRAPOLATION_LIMIT = 2.0  # beyond this factor from the last rate (a rate just born) no extrapolation
 MAX_MODES = 2  # growth rates computed per state (the fastest ones): each costs a bisection
