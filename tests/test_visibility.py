@@ -176,3 +176,58 @@ def test_a_seed_superposed_on_the_perfect_path_arrives_when_the_sum_reaches_delt
     quiet = {"time": t, "x": x, "deflection": np.zeros((t.size, x.size))}
     mode, v = superposed_visible(seeded, quiet, [1e-5, 0, 0, 0], delta)
     assert (mode, v) == (1, pytest.approx(predicted_visible(load, t, rates, modes, {1: 1e-5}, delta)[1], rel=1e-9))
+
+
+def test_a_sweep_predicts_each_seeded_run_from_its_perfect_sibling_on_the_same_path():
+    """`aggregate._superpose_seeds`: a seeded run's prediction comes from the perfect run whose
+    overrides equal its own but for the imperfection (not from one on another ramp), and the
+    perfect run itself gets none."""
+    import json
+
+    import xarray as xr
+
+    from lce_core.analysis.aggregate import _superpose_seeds
+
+    x = np.linspace(0.0, 2.0, 101)
+    phi = clamped_modes(x, 2.0, 4)
+    phi /= np.abs(phi).max(axis=1, keepdims=True)
+    t, load, rates, modes = _history()
+    delta, eps = 1e-2, 1e-4
+
+    def history(forcing, amplitude):
+        entries = [{"kind": "geometric", "shape": "mode1", "k": 1, "amplitude": amplitude}] if amplitude else []
+        parameters = {"imperfection": entries, "output.visibility_amplitude": delta}
+        w = (forcing * t**2)[:, None] * phi[0]
+        return xr.Dataset(
+            {
+                "phi": ("time", load * 1e3),
+                "midline_deflection": (("time", "x"), w),
+                "growth_rates": (("time", "growth_mode"), rates),
+                "growth_modes": (("time", "growth_mode"), modes),
+            },
+            coords={"time": t, "x": x},
+            attrs={
+                "parameters_json": json.dumps(parameters),
+                "param_imperfection": json.dumps(entries),
+                "param_geometry_Lx": 2.0,
+                "param_geometry_aspect_ratio": 2.0,  # Ly = 1
+            },
+        )
+
+    runs = [
+        {"id": f"{rate}-{a}", "overrides": {"loading.rate": rate, "imperfection.0.amplitude": a}}
+        for rate in (1.0, 2.0)
+        for a in (0.0, eps)
+    ]
+    forcing = {1.0: -8e-3, 2.0: 0.0}  # only the first ramp forces mode 1
+    hist = [history(forcing[r["overrides"]["loading.rate"]], r["overrides"]["imperfection.0.amplitude"]) for r in runs]
+    rows = [{} for _ in runs]
+    _superpose_seeds(rows, runs, hist)
+    assert rows[0] == {} and rows[2] == {}  # the perfect runs: nothing seeded
+    for i, rate in ((1, 1.0), (3, 2.0)):
+        perfect = {"time": t, "x": x, "deflection": (forcing[rate] * t**2)[:, None] * phi[0]}
+        seeded = {"time": t, "load": load, "rates": rates, "modes": modes}
+        want = superposed_visible(seeded, perfect, [eps, 0, 0, 0], delta)
+        assert rows[i]["predicted_from"] == "perfect run and seed"
+        assert (rows[i]["predicted_mode"], rows[i]["predicted_visible_kV"]) == (want[0], pytest.approx(want[1]))
+    assert rows[1]["predicted_visible_kV"] != pytest.approx(rows[3]["predicted_visible_kV"])  # each its own sibling
