@@ -327,17 +327,26 @@ def visible_voltage(ds: xr.Dataset, out, title=""):
     rates, gammas, pick = _seed_cells(ds)
     shapes, amps = ds["shape"].values, ds["amplitude"].values
     fig, axes = new_figure(1, len(rates), figsize=(3.8 * len(rates), 3.2), squeeze=False, layout="constrained")
+    seeded = np.asarray(amps, float) > 0  # the log axis shows the seeds; the perfect case (ε = 0) is a line
     for col, rate in enumerate(rates):
         ax = axes[0, col]
         for g, gamma in enumerate(gammas):
             observed, predicted = pick("observed_visible_kV", rate, gamma), pick("predicted_visible_kV", rate, gamma)
+            suffix = f", γ1 {gamma:g}" if gamma is not None else ""
+            if observed is not None and not seeded.all() and np.isfinite(observed[0, ~seeded][0]):
+                ax.axhline(observed[0, ~seeded][0], color=f"C{2 * g}", ls=":", lw=0.8, label=f"perfect{suffix}")
             for i, shape in enumerate(shapes):
                 color = f"C{2 * g + i}"
-                name = f"{shape}, γ1 {gamma:g}" if gamma is not None else str(shape)
+                name = f"{shape}{suffix}"
                 if observed is not None:
-                    ax.plot(amps, observed[i], marker="o", color=color, lw=1.0, label=f"{name} observed")
+                    ax.plot(
+                        amps[seeded], observed[i, seeded], marker="o", color=color, lw=1.0, label=f"{name} observed"
+                    )
                 if predicted is not None:
-                    ax.plot(amps, predicted[i], marker="x", ls="--", color=color, lw=0.8, label=f"{name} predicted")
+                    ax.plot(
+                        amps[seeded], predicted[i, seeded], marker="x", ls="--", color=color, lw=0.8,
+                        label=f"{name} predicted",
+                    )  # fmt: skip
         ax.set_xscale("log")
         ax.set_xlabel(AXIS_LABELS["amplitude"])
         ax.set_title(f"rate {rate:g} 1/s" if rate is not None else "", fontsize=9)
