@@ -254,3 +254,50 @@ def test_a_paper_figure_is_drawn_from_its_config_entry(tmp_path):
     assert log.read_text().startswith("stress_stretch from uniaxial")
     with pytest.raises(ValueError, match="figure kind 'fig' is not one of"):
         paper_figure({"kind": "fig"}, [tmp_path / "uniaxial.nc"], tmp_path / "x.png")
+
+
+def test_the_seeded_figures_show_each_cell_s_observed_and_predicted_mode(tmp_path, monkeypatch):
+    """seeded_modes, visible_voltage, seeded_mode_map and visible_mode_map from a dataset with
+    the seeded sweeps' axes: every kind writes its PNG and PDF, and the cells of seeded_modes
+    read "observed / predicted" from the data (a hatched cell where they differ)."""
+    from lce_core.figures import kinds
+
+    dims = ("rate", "rotational_viscosity", "shape", "amplitude")
+    coords = {"rate": [10.0, 0.01], "rotational_viscosity": [0.0, 1000.0], "shape": ["mode1", "mode2"],
+              "amplitude": [0.0, 1e-3, 1e-2]}  # fmt: skip
+    shape = tuple(len(v) for v in coords.values())
+    observed = np.ones(shape)
+    predicted = np.ones(shape)
+    predicted[0, 0, 1, 2] = 2  # one cell where the prediction differs
+    ds = xr.Dataset(
+        {
+            "observed_mode": (dims, observed),
+            "predicted_mode": (dims, predicted),
+            "observed_visible_kV": (dims, np.full(shape, 4.05)),
+            "predicted_visible_kV": (dims, np.full(shape, 4.10)),
+        },
+        coords=coords,
+    )
+    drawn, write = [], kinds.write_figure
+    monkeypatch.setattr(kinds, "write_figure", lambda fig, *a, **k: drawn.append(fig) or write(fig, *a, **k))
+    kinds.seeded_modes(ds, tmp_path / "modes")
+    texts = [t.get_text() for ax in drawn[-1].axes for t in ax.texts]
+    assert texts.count("m1 / m1\n4.050 / 4.100") == observed.size - 1 and "m1 / m2\n4.050 / 4.100" in texts
+    assert sum(len(ax.patches) for ax in drawn[-1].axes) == 1  # the hatched cell
+    assert (tmp_path / "modes.png").stat().st_size > 10_000
+    kinds.visible_voltage(ds, tmp_path / "visible")
+    assert (tmp_path / "visible.pdf").read_bytes().startswith(b"%PDF")
+    grid = {"rate": [10.0, 0.01], "electrode_height": [1 / 3, 0.5], "aspect_ratio": [10.0, 14.0],
+            "shape": ["mode1"], "amplitude": [1e-3]}  # fmt: skip
+    dims = tuple(grid)
+    shape = tuple(len(v) for v in grid.values())
+    seeded_map = xr.Dataset(
+        {
+            v: (dims, np.ones(shape))
+            for v in ("observed_mode", "predicted_mode", "observed_visible_kV", "predicted_visible_kV")
+        },
+        coords=grid,
+    )
+    kinds.seeded_mode_map(seeded_map, tmp_path / "map")
+    kinds.mode_map(seeded_map.isel(shape=0, amplitude=0), tmp_path / "visible_map", which="observed")
+    assert all((tmp_path / f"{n}.png").stat().st_size > 10_000 for n in ("map", "visible_map"))

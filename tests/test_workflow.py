@@ -118,7 +118,7 @@ def _bad(path, value):
             ["figures", "fig5_uniaxial", "kind"],
             "bars",
             "config: figures.fig5_uniaxial.kind must be one of voltage_response, stress_stretch, mode_map, "
-            "eigenvalue_paths, growth_rates, seeded_modes, visible_voltage, seeded_mode_map, mode_amplitudes (what is drawn), got 'bars'",
+            "eigenvalue_paths, growth_rates, seeded_modes, visible_voltage, seeded_mode_map, mode_amplitudes, visible_mode_map (what is drawn), got 'bars'",
         ),
         (
             ["figures", "fig13_buckling", "responses", 1],

@@ -109,12 +109,13 @@ def voltage_response(datasets: dict, out, responses=("theta", "lambda1"), title=
     return write_figure(fig, out, formats=FORMATS, title=title, title_size=10)
 
 
-def mode_map(ds: xr.Dataset, out, title=""):
+def mode_map(ds: xr.Dataset, out, title="", which="critical"):
     """Mode selection (Figs 14, 16): ramp rate × electrode height, a panel per Lx/Ly;
     each cell coloured by the critical mode from the tangent and labelled with its
     critical voltage [kV]. Where no eigenvalue crossed zero (an imperfect
     bifurcation), the cell shows the mode of the smallest stability margin and its
-    voltage as "~kV", hatched."""
+    voltage as "~kV", hatched. `which` = "observed": the visible mode instead
+    (observed_mode, observed_visible_kV; hatched where no mode became visible)."""
     sns.set_theme(style="white", context="paper")
     ratios = ds["aspect_ratio"].values if "aspect_ratio" in ds.dims else [None]
     rates, heights = ds["rate"].values, ds["electrode_height"].values
@@ -128,10 +129,15 @@ def mode_map(ds: xr.Dataset, out, title=""):
                 return np.full((len(heights), len(rates)), np.nan)
             return sub[v].transpose("electrode_height", "rate").values
 
-        mode, kv = grid("critical_mode"), grid("critical_kV")
-        crossed = np.isfinite(kv)
-        mode = np.where(crossed, mode, grid("margin_mode"))
-        kv_shown = np.where(crossed, kv, grid("margin_kV"))
+        if which == "observed":
+            mode, kv = grid("observed_mode"), grid("observed_visible_kV")
+            crossed = np.isfinite(kv)
+            kv_shown = kv
+        else:
+            mode, kv = grid("critical_mode"), grid("critical_kV")
+            crossed = np.isfinite(kv)
+            mode = np.where(crossed, mode, grid("margin_mode"))
+            kv_shown = np.where(crossed, kv, grid("margin_kV"))
         mesh = ax.pcolormesh(
             np.arange(len(rates) + 1),
             np.arange(len(heights) + 1),
@@ -159,7 +165,8 @@ def mode_map(ds: xr.Dataset, out, title=""):
         ax.set_ylabel(AXIS_LABELS["electrode_height"])
         ax.set_title(rf"$L_x/L_y$ = {ratio:g}" if ratio is not None else "", fontsize=9)
     cb = fig.colorbar(mesh, ax=axes[0].tolist(), ticks=range(5))
-    cb.set_label("critical mode (0: none or mixed; 4: 4 and above)")
+    what = "visible mode (δ)" if which == "observed" else "critical mode"
+    cb.set_label(f"{what} (0: none or mixed; 4: 4 and above)")
     return write_figure(fig, out, formats=FORMATS, title=title, title_size=9)
 
 
@@ -518,6 +525,8 @@ def paper_figure(spec: dict, datasets, out, log=None) -> list[Path]:
         paths = seeded_modes(first, out, title=title)
     elif kind == "visible_voltage":
         paths = visible_voltage(first, out, title=title)
+    elif kind == "visible_mode_map":
+        paths = mode_map(first, out, title=title, which="observed")
     elif kind == "mode_amplitudes":
         paths = mode_amplitudes(data, out, title=title)
     elif kind == "seeded_mode_map":
@@ -525,7 +534,7 @@ def paper_figure(spec: dict, datasets, out, log=None) -> list[Path]:
     else:
         raise ValueError(
             f"figure kind {kind!r} is not one of voltage_response, mode_map, eigenvalue_paths, growth_rates, "
-            "stress_stretch, seeded_modes, visible_voltage, seeded_mode_map, mode_amplitudes"
+            "stress_stretch, seeded_modes, visible_voltage, seeded_mode_map, mode_amplitudes, visible_mode_map"
         )
     if log:
         Path(log).write_text(f"{kind} from {', '.join(data)} → {', '.join(map(str, paths))}\n")
