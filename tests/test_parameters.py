@@ -106,12 +106,16 @@ def test_every_numeric_field_has_a_range_that_is_enforced_at_its_bounds(key, spe
         build_case({"case": "freedericksz", **case(inside)})
 
 
+# the runs of every workflow config with sweeps (config/convergence.yaml has none of its own)
+CONFIGURED = {"config.yaml": 27, "paper.yaml": 79, "seeded.yaml": 48, "mode-map.yaml": 144, "mode-map-coarse.yaml": 24}
+
+
 def _configured_runs():
-    for cfg in ("config.yaml", "paper.yaml"):
+    for cfg in CONFIGURED:
         config = yaml.safe_load((ROOT / "config" / cfg).read_text())
         for sweep in config["sweeps"].values():
             for run in expand(sweep):
-                yield ROOT / sweep["case"], run["overrides"]
+                yield cfg, ROOT / sweep["case"], run["overrides"]
 
 
 def test_every_case_file_and_every_configured_run_is_inside_the_bounds():
@@ -120,8 +124,10 @@ def test_every_case_file_and_every_configured_run_is_inside_the_bounds():
     for path in files:
         load_case(path)
     runs = list(_configured_runs())
-    assert len(runs) == 23 + 79
-    for path, overrides in runs:
+    with_sweeps = {p.name for p in (ROOT / "config").glob("*.yaml") if "sweeps" in yaml.safe_load(p.read_text())}
+    assert with_sweeps == set(CONFIGURED)
+    assert {cfg: sum(1 for c, _, _ in runs if c == cfg) for cfg in CONFIGURED} == CONFIGURED
+    for _, path, overrides in runs:
         load_case(path, overrides)
 
 
