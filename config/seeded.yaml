@@ -39,6 +39,19 @@ sweeps:
       imperfection.0.shape: [mode1, mode2]
       imperfection.0.amplitude: [0.0, 0.001]
 
+  seeded_large:
+    # how large a mode-2 seed shows mode 2 first: the perfect case forces 0.08-0.09 Ly of
+    # mode 2 at 10 1/s by 2.2-2.5 kV, short of δ = 0.1 Ly
+    case: config/cases/buckling-mode2.yaml
+    set:
+      <<: *seeded
+    grid:
+      loading.rate: [10.0, 0.01]
+      material.rotational_viscosity: [0.0, 1000.0]
+      imperfection.0.shape: [mode2]
+      imperfection.0.amplitude: [0.0, 0.02, 0.05]
+
 figures:
   seeded_modes: {kind: seeded_modes, sweeps: [seeded], title: "Fig 16 case: predicted and observed mode from a seed"}
   seeded_visible: {kind: visible_voltage, sweeps: [seeded], title: "Fig 16 case: visible voltage against the seed"}
+  seeded_amplitudes: {kind: mode_amplitudes, sweeps: [seeded_large], title: "Fig 16 case: mode amplitudes, perfect and with large mode-2 seeds"}

@@ -196,7 +196,7 @@ def test_the_default_config_alone_plans_the_default_sweep():
     cfg = _default()
     jobs = _jobs(r.stdout)
     # θ0 = 5° of one Fréedericksz sweep is r = 1.5 and rate 1 of the others: computed once
-    assert _runs(cfg) == 23 and jobs["simulate"] == 21
+    assert _runs(cfg) == 27 and jobs["simulate"] == 25
     assert jobs["aggregate"] == len(cfg["sweeps"])
 
 
