@@ -158,8 +158,7 @@ def test_a_seed_superposed_on_the_perfect_path_arrives_when_the_sum_reaches_delt
     t, load, rates, modes = _history(n=4001)
     delta, c = 1e-2, 8e-3  # the forcing alone reaches δ at t = 1.118
     forced = -c * t**2
-    perfect = {"time": t, "x": x, "deflection": forced[:, None] * phi[0]}
-    seeded = {"time": t, "load": load, "rates": rates, "modes": modes}
+    perfect = {"time": t, "load": load, "x": x, "deflection": forced[:, None] * phi[0], "rates": rates, "modes": modes}
     grow = np.exp(S1 * np.maximum(t - T0, 0.0))
 
     def truth(eps):
@@ -168,13 +167,13 @@ def test_a_seed_superposed_on_the_perfect_path_arrives_when_the_sum_reaches_delt
 
     _, alone = observed_visible(load, x, perfect["deflection"], delta)
     for eps in (1e-4, -1e-4, 1e-3):
-        mode, v = superposed_visible(seeded, perfect, [eps, 0, 0, 0], delta)
+        mode, v = superposed_visible(perfect, [eps, 0, 0, 0], delta)
         assert mode == 1 and v == pytest.approx(truth(eps), abs=2 * RAMP * (t[1] - t[0]))
-    with_it = superposed_visible(seeded, perfect, [-1e-4, 0, 0, 0], delta)[1]
-    against = superposed_visible(seeded, perfect, [1e-4, 0, 0, 0], delta)[1]
+    with_it = superposed_visible(perfect, [-1e-4, 0, 0, 0], delta)[1]
+    against = superposed_visible(perfect, [1e-4, 0, 0, 0], delta)[1]
     assert with_it < against < alone
-    quiet = {"time": t, "x": x, "deflection": np.zeros((t.size, x.size))}
-    mode, v = superposed_visible(seeded, quiet, [1e-5, 0, 0, 0], delta)
+    quiet = dict(perfect, deflection=np.zeros((t.size, x.size)))
+    mode, v = superposed_visible(quiet, [1e-5, 0, 0, 0], delta)
     assert (mode, v) == (1, pytest.approx(predicted_visible(load, t, rates, modes, {1: 1e-5}, delta)[1], rel=1e-9))
 
 
@@ -195,7 +194,7 @@ def test_a_sweep_predicts_each_seeded_run_from_its_perfect_sibling_on_the_same_p
     delta, eps = 1e-2, 1e-4
 
     def history(forcing, amplitude):
-        entries = [{"kind": "geometric", "shape": "mode1", "k": 1, "amplitude": amplitude}] if amplitude else []
+        entries = [{"kind": "geometric", "shape": "mode1", "k": 1, "amplitude": amplitude}]  # 0: perfect
         parameters = {"imperfection": entries, "output.visibility_amplitude": delta}
         w = (forcing * t**2)[:, None] * phi[0]
         return xr.Dataset(
@@ -225,9 +224,9 @@ def test_a_sweep_predicts_each_seeded_run_from_its_perfect_sibling_on_the_same_p
     _superpose_seeds(rows, runs, hist)
     assert rows[0] == {} and rows[2] == {}  # the perfect runs: nothing seeded
     for i, rate in ((1, 1.0), (3, 2.0)):
-        perfect = {"time": t, "x": x, "deflection": (forcing[rate] * t**2)[:, None] * phi[0]}
-        seeded = {"time": t, "load": load, "rates": rates, "modes": modes}
-        want = superposed_visible(seeded, perfect, [eps, 0, 0, 0], delta)
+        deflection = (forcing[rate] * t**2)[:, None] * phi[0]
+        perfect = {"time": t, "load": load, "x": x, "deflection": deflection, "rates": rates, "modes": modes}
+        want = superposed_visible(perfect, [eps, 0, 0, 0], delta)
         assert rows[i]["predicted_from"] == "perfect run and seed"
         assert (rows[i]["predicted_mode"], rows[i]["predicted_visible_kV"]) == (want[0], pytest.approx(want[1]))
     assert rows[1]["predicted_visible_kV"] != pytest.approx(rows[3]["predicted_visible_kV"])  # each its own sibling

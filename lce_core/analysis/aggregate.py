@@ -178,37 +178,37 @@ def _mode_amplitudes_as_data(ds, hist, nmax: int, n_modes: int = 4):
 
 
 def _superpose_seeds(rows, runs, hist):
-    """The predicted visibility of every seeded run with growth rates whose sweep has the
-    perfect case on the same path (every override equal but the imperfection's): the
-    perfect run's forced mid-line amplitudes plus the seed grown at the run's rates
-    (`lce_core.cases.visibility.superposed_visible`), in place of the seed alone."""
+    """The predicted visibility of every seeded run whose sweep has the perfect case on the same
+    path (every override equal but the imperfection's) with growth rates: the perfect run's
+    forced mid-line amplitudes plus the seed grown at its rates
+    (`lce_core.cases.visibility.superposed_visible`), in place of the seed alone. The
+    prediction needs nothing of the seeded run but its seed."""
 
     def path(run):
         return {k: v for k, v in run["overrides"].items() if not k.startswith("imperfection.")}
 
+    def is_perfect(h):  # no imperfection entry perturbs anything (an amplitude of 0 is none)
+        return not any(float(e.get("amplitude", 0)) > 0 for e in json.loads(h.attrs.get("param_imperfection", "[]")))
+
     perfect = [
-        (r, h)
-        for r, h in zip(runs, hist)
-        if "midline_deflection" in h
-        and h.sizes.get("time", 0) > 1
-        and not json.loads(h.attrs.get("param_imperfection", "[]"))
+        (r, h) for r, h in zip(runs, hist) if "midline_deflection" in h and h.sizes.get("time", 0) > 1 and is_perfect(h)
     ]
     for row, r, h in zip(rows, runs, hist):
-        if "growth_rates" not in h or "midline_deflection" not in h or h.sizes.get("time", 0) < 2:
+        if "midline_deflection" not in h or h.sizes.get("time", 0) < 2:
             continue
         parameters = json.loads(h.attrs["parameters_json"])
         eps = seeds_vector(parameters)
         ref = next((hp for rp, hp in perfect if path(rp) == path(r)), None)
-        if not eps.any() or ref is None:
+        if not eps.any() or ref is None or "growth_rates" not in ref:
             continue
         Ly = h.attrs["param_geometry_Lx"] / h.attrs["param_geometry_aspect_ratio"]
         delta = float(parameters.get("output.visibility_amplitude", 0.1))
-        seeded = {
-            "time": h["time"].values, "load": h["phi"].values / 1e3, "rates": h["growth_rates"].values,
-            "modes": h["growth_modes"].values,
+        forced = {
+            "time": ref["time"].values, "load": ref["phi"].values / 1e3, "x": ref["x"].values,
+            "deflection": ref["midline_deflection"].values, "rates": ref["growth_rates"].values,
+            "modes": ref["growth_modes"].values,
         }  # fmt: skip
-        forced = {"time": ref["time"].values, "x": ref["x"].values, "deflection": ref["midline_deflection"].values}
-        mode, v = superposed_visible(seeded, forced, eps * Ly, delta * Ly)
+        mode, v = superposed_visible(forced, eps * Ly, delta * Ly)
         row.update(predicted_mode=mode, predicted_visible_kV=v, predicted_from="perfect run and seed")
 
 

@@ -91,28 +91,28 @@ def predicted_visible(load, time, rates, modes, seeds: dict, delta: float) -> tu
     return best
 
 
-def superposed_visible(seeded: dict, perfect: dict, eps, delta: float, n_modes: int = 4) -> tuple[int, float]:
-    """(mode, load) of the first mode predicted to reach `delta` in a seeded run, by linear
-    superposition about the perfect case's path: P_k(t) = a_k(t) + ε_k exp A_k(t).
+def superposed_visible(perfect: dict, eps, delta: float, n_modes: int = 4) -> tuple[int, float]:
+    """(mode, load) of the first mode predicted to reach `delta` once the perfect case is seeded
+    with `eps`, by linear superposition about the perfect case's path:
+    P_k(t) = a_k(t) + ε_k exp A_k(t).
 
     a_k is the perfect run's mid-line amplitude of mode k (what the loading itself forces:
-    the θ0 tilt drives mode 2, the bilayer's bending mode 1), interpolated in time;
-    ε_k exp A_k the seed grown at the seeded run's own growth rates. Without a forced part
-    this is A_k = ln(δ/ε_k) (`predicted_visible`). `seeded` and `perfect` hold the arrays
-    time, load, x, deflection (and, for the seeded run, rates and modes); `eps` the seed's
-    amplitude of each mode and `delta` in the deflection's units. Past the perfect run's
-    end nothing is predicted; (0, NaN) if no mode gets there before.
+    on the Fig 16 case the θ0 tilt drives mode 2 and the bilayer's asymmetry mode 1), ε_k
+    exp A_k the seed grown at the perfect run's growth rates (`amplification`). Without a
+    forced part this is A_k = ln(δ/ε_k) (`predicted_visible`). `perfect` holds the arrays
+    time, load, x, deflection, rates and modes of the perfect run; `eps` the seed's
+    amplitude of each mode and `delta` in the deflection's units. (0, NaN) if no mode gets
+    there before the perfect run ends.
     """
-    t = np.asarray(seeded["time"], float)
+    t = np.asarray(perfect["time"], float)
     forced = modal_amplitudes(perfect["x"], perfect["deflection"], n_modes)
-    tp = np.asarray(perfect["time"], float)
+    eps = np.asarray(eps, float)
     best = (0, math.nan)
     for k in range(n_modes):
-        a = np.interp(t, tp, forced[:, k], right=np.nan)
-        eps_k = float(np.asarray(eps, float)[k]) if k < len(eps) else 0.0
-        grown = eps_k * np.exp(amplification(t, seeded["rates"], seeded["modes"], k + 1)) if eps_k else 0.0
-        amp = np.abs(a + grown)
-        v = _crossing(seeded["load"], np.log(np.maximum(np.nan_to_num(amp, nan=0.0), 1e-300)), math.log(delta))
+        eps_k = float(eps[k]) if k < eps.size else 0.0
+        grown = eps_k * np.exp(amplification(t, perfect["rates"], perfect["modes"], k + 1)) if eps_k else 0.0
+        amp = np.abs(forced[:, k] + grown)
+        v = _crossing(perfect["load"], np.log(np.maximum(amp, 1e-300)), math.log(delta))
         if math.isfinite(v) and not v >= best[1]:
             best = (k + 1, v)
     return best
