@@ -165,8 +165,9 @@ def mode_map(ds: xr.Dataset, out, title="", which="critical"):
         ax.set_ylabel(AXIS_LABELS["electrode_height"])
         ax.set_title(rf"$L_x/L_y$ = {ratio:g}" if ratio is not None else "", fontsize=9)
     cb = fig.colorbar(mesh, ax=axes[0].tolist(), ticks=range(5))
-    what = "visible mode (δ)" if which == "observed" else "critical mode"
-    cb.set_label(f"{what} (0: none or mixed; 4: 4 and above)")
+    cb.set_label(
+        "visible mode (0: none)" if which == "observed" else "critical mode (0: none or mixed; 4: 4 and above)"
+    )
     return write_figure(fig, out, formats=FORMATS, title=title, title_size=9)
 
 
@@ -289,16 +290,22 @@ def seeded_mode_map(ds: xr.Dataset, out, title=""):
     return write_figure(fig, out, formats=FORMATS, title=title, title_size=9)
 
 
-def mode_amplitudes(datasets: dict, out, title=""):
+def mode_amplitudes(datasets: dict, out, title="", columns: int = 4):
     """|amplitude| of the clamped-clamped modes 1-3 in the mid-line shape [Ly] against voltage
-    (log scale), a panel per run, with the visibility amplitude δ: which mode the shape shows,
-    and whether it grows (a straight rise on the log axis) or is forced (a slow one)."""
+    (log scale), a panel per run (`columns` to a row), with the visibility amplitude δ: which
+    mode the shape shows, and whether it grows (a straight rise on the log axis) or is forced
+    (a slow one)."""
     sns.set_theme(style="whitegrid", context="paper")
     panels = [
         (name, ds, i) for name, ds in datasets.items() if "raw_mode_amplitudes" in ds for i in range(ds.sizes["run"])
     ]
-    fig, axes = new_figure(1, max(len(panels), 1), figsize=(3.4 * max(len(panels), 1), 3.2), squeeze=False, sharey=True)
-    for ax, (name, ds, i) in zip(axes[0], panels):
+    n = max(len(panels), 1)
+    ncols = min(columns, n)
+    nrows = -(-n // ncols)
+    fig, axes = new_figure(nrows, ncols, figsize=(3.4 * ncols, 2.9 * nrows), squeeze=False, sharey=True)
+    for ax in axes.flat[len(panels) :]:
+        ax.set_visible(False)
+    for ax, (name, ds, i) in zip(axes.flat, panels):
         kv = ds["raw_phi"].values[i] / 1e3
         amps = ds["raw_mode_amplitudes"].values[i]
         for k in range(min(3, amps.shape[1])):
@@ -307,14 +314,29 @@ def mode_amplitudes(datasets: dict, out, title=""):
         ax.set_yscale("log")
         ax.set_ylim(1e-5, 1.0)
         ax.set_xlabel(r"$\phi$ [kV]")
-        ax.set_title(f"{name}\n{ds['run'].values[i].replace('__', ', ')}", fontsize=8)
-        row = next((r for r in rows if r.get("run") == ds["run"].values[i]), {})
+        run = str(ds["run"].values[i])
+        ax.set_title(f"{name}\n{_short_run(run)}", fontsize=7)
+        row = next((r for r in rows if r.get("run") == run), {})
         if np.isfinite(v := float(row.get("observed_visible_kV") or np.nan)):
             ax.axvline(v, color="k", ls=":", lw=0.8, label=f"visible: mode {row.get('observed_mode')}")
         ax.axhline(float(ds["run_visibility_amplitude"].values[i]), color="0.4", ls="--", lw=0.8, label=r"$\delta$")
-    axes[0, 0].set_ylabel(r"|mode amplitude| in the mid-line shape [$L_y$]")
-    axes[0, -1].legend(fontsize=6)
+        ax.legend(fontsize=5, loc="lower right")
+    for ax in axes[:, 0]:
+        ax.set_ylabel(r"|mode amplitude| [$L_y$]")
     return write_figure(fig, out, formats=FORMATS, title=title, title_size=10)
+
+
+# shorter names of the sweep axes in panel titles
+SHORT_AXES = {"rotational_viscosity": "γ1", "electrode_height": "y_e", "aspect_ratio": "Lx/Ly", "amplitude": "ε"}
+
+
+def _short_run(run: str) -> str:
+    """`rate~10__rotational_viscosity~0__shape~mode2` → `rate 10, γ1 0, shape mode2`."""
+    parts = []
+    for item in run.split("__"):
+        axis, _, value = item.partition("~")
+        parts.append(f"{SHORT_AXES.get(axis, axis)} {value}")
+    return ", ".join(parts)
 
 
 def _mode_label(mode) -> str:
