@@ -122,6 +122,13 @@ regression:
     instability: exact                    # buckling, pullin, director-fold or none
     observed_mode: exact                  # the first mode whose mid-line amplitude reaches δ Ly
     observed_visible_kV: {abs: 0.1}       # interpolated between recorded steps
-    predicted_mode: exact                 # the first seeded mode whose amplification reaches ln(δ/ε)
+    predicted_mode: exact                 # the first mode of the perfect run plus the grown seed to reach δ
     predicted_visible_kV: {abs: 0.1}
+    predicted_from: exact                 # seed alone, or perfect run and seed
+    onset_kV: {abs: 0.01}                 # from the rate operator's counts, bisected like critical_kV
+    onset_mode: exact
+    instantaneous_kV: {abs: 0.01}
+    instantaneous_mode: exact
+    step_resolution_kV: {abs: 0.01}
+    step_resolution_mode: exact
 
