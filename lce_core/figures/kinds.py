@@ -45,6 +45,18 @@ AXIS_LABELS = {
 FORMATS = ("png", "pdf")  # every figure of this module, beside each other
 
 
+# cell colours of the mode maps: none (or mixed), modes 1, 2, 3, and 4 and above
+MODE_COLOURS = ListedColormap(["0.85", "tab:blue", "tab:orange", "tab:green", "tab:red"])
+
+
+def _mode_cells(ax, mode):
+    """Colour the cells of `ax` (one per entry of the 2-D array `mode`, rows up) by mode number;
+    the mappable, for a colour bar."""
+    rows, cols = mode.shape
+    values = np.clip(np.nan_to_num(mode, nan=0.0), 0, 4)
+    return ax.pcolormesh(np.arange(cols + 1), np.arange(rows + 1), values, cmap=MODE_COLOURS, vmin=-0.5, vmax=4.5)
+
+
 # thresholds marked on the response curves: table column → (marker, legend label)
 MARKS = {"freedericksz_mid_kV": ("o", "Fréedericksz mid"), "critical_kV": ("*", "critical (tangent)")}
 
@@ -120,7 +132,6 @@ def mode_map(ds: xr.Dataset, out, title="", which="critical"):
     ratios = ds["aspect_ratio"].values if "aspect_ratio" in ds.dims else [None]
     rates, heights = ds["rate"].values, ds["electrode_height"].values
     fig, axes = new_figure(1, len(ratios), figsize=(3.6 * len(ratios) + 1.6, 3.2), squeeze=False, layout="constrained")
-    cmap = ListedColormap(["0.85", "tab:blue", "tab:orange", "tab:green", "tab:red"])
     for ax, ratio in zip(axes[0], ratios):
         sub = ds.sel(aspect_ratio=ratio) if ratio is not None else ds
 
@@ -138,14 +149,7 @@ def mode_map(ds: xr.Dataset, out, title="", which="critical"):
             crossed = np.isfinite(kv)
             mode = np.where(crossed, mode, grid("margin_mode"))
             kv_shown = np.where(crossed, kv, grid("margin_kV"))
-        mesh = ax.pcolormesh(
-            np.arange(len(rates) + 1),
-            np.arange(len(heights) + 1),
-            np.clip(np.nan_to_num(mode, nan=0.0), 0, 4),
-            cmap=cmap,
-            vmin=-0.5,
-            vmax=4.5,
-        )
+        mesh = _mode_cells(ax, mode)
         for i in range(len(heights)):
             for j in range(len(rates)):
                 if not crossed[i, j]:
@@ -202,7 +206,6 @@ def seeded_modes(ds: xr.Dataset, out, title=""):
         len(gammas), len(rates), figsize=(3.4 * len(rates) + 1.4, 2.4 * len(gammas) + 0.4), squeeze=False,
         layout="constrained",
     )  # fmt: skip
-    cmap = ListedColormap(["0.85", "tab:blue", "tab:orange", "tab:green", "tab:red"])
     mesh = None
     for row, gamma in enumerate(gammas):
         for col, rate in enumerate(rates):
@@ -213,10 +216,7 @@ def seeded_modes(ds: xr.Dataset, out, title=""):
                 observed = observed_kv = np.full((len(shapes), len(amps)), np.nan)
             if predicted is None:
                 predicted = predicted_kv = np.full_like(observed, np.nan)
-            mesh = ax.pcolormesh(
-                np.arange(len(amps) + 1), np.arange(len(shapes) + 1),
-                np.clip(np.nan_to_num(observed, nan=0.0), 0, 4), cmap=cmap, vmin=-0.5, vmax=4.5,
-            )  # fmt: skip
+            mesh = _mode_cells(ax, observed)
             for i in range(len(shapes)):
                 for j in range(len(amps)):
                     if predicted[i, j] != observed[i, j] and np.isfinite(predicted[i, j]):
@@ -253,7 +253,6 @@ def seeded_mode_map(ds: xr.Dataset, out, title=""):
         len(seeds), 2 * len(ratios), figsize=(2.6 * 2 * len(ratios) + 1.4, 2.0 * len(seeds) + 0.4), squeeze=False,
         layout="constrained",
     )  # fmt: skip
-    cmap = ListedColormap(["0.85", "tab:blue", "tab:orange", "tab:green", "tab:red"])
     mesh = None
     for row, (shape, amp) in enumerate(seeds):
         for c, ratio in enumerate(ratios):
@@ -269,10 +268,7 @@ def seeded_mode_map(ds: xr.Dataset, out, title=""):
                     return sub[v].transpose("electrode_height", "rate").values.astype(float)
 
                 mode, kv = grid(f"{which}_mode"), grid(f"{which}_visible_kV")
-                mesh = ax.pcolormesh(
-                    np.arange(len(rates) + 1), np.arange(len(heights) + 1),
-                    np.clip(np.nan_to_num(mode, nan=0.0), 0, 4), cmap=cmap, vmin=-0.5, vmax=4.5,
-                )  # fmt: skip
+                mesh = _mode_cells(ax, mode)
                 for i in range(len(heights)):
                     for j in range(len(rates)):
                         ax.text(j + 0.5, i + 0.5, f"{_mode_label(mode[i, j])}\n{_kv(kv[i, j])}", ha="center",
