@@ -12,7 +12,7 @@ import xarray as xr
 
 from lce_core.analysis import columns
 from lce_core.cases import case_type
-from lce_core.cases.visibility import modal_amplitudes, seeds_vector, superposed_visible
+from lce_core.cases.visibility import seeds_vector, shape_amplitudes, superposed_visible
 from lce_core.params import declaration, units_of
 from lce_core.study.sweeps import axis_name
 
@@ -162,8 +162,8 @@ def _mode_amplitudes_as_data(ds, hist, nmax: int, n_modes: int = 4):
         Ly = h.attrs["param_geometry_Lx"] / h.attrs["param_geometry_aspect_ratio"]
         parameters = json.loads(h.attrs["parameters_json"])
         deltas[i] = float(parameters.get("output.visibility_amplitude", 0.1))
-        seeded = seeds_vector(parameters, n_modes)
-        amps = modal_amplitudes(h["x"].values, h["midline_deflection"].values, n_modes) / Ly + seeded
+        seeded = seeds_vector(parameters, n_modes) * Ly
+        amps = shape_amplitudes(h["x"].values, h["midline_deflection"].values, seeded, n_modes) / Ly
         raw[i, : h.sizes["time"]] = amps
     ds["raw_mode_amplitudes"] = (
         ("run", "step", "shape_mode"),

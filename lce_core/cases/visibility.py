@@ -35,6 +35,17 @@ def modal_amplitudes(x, deflection, n_modes: int = 4) -> np.ndarray:
     return amps.T
 
 
+def shape_amplitudes(x, deflection, seeded=None, n_modes: int = 4) -> np.ndarray:
+    """Amplitudes (time, n_modes) of the clamped–clamped modes in the mid-line's shape: the
+    displacement's `modal_amplitudes` plus `seeded` (a geometric seed's amplitude of each mode,
+    `seeds_vector`, in the deflection's units), the seed being part of the shape but not of
+    the displacement."""
+    amps = modal_amplitudes(x, deflection, n_modes)
+    if seeded is not None:
+        amps = amps + np.asarray(seeded, float)[None, :n_modes]
+    return amps
+
+
 def _crossing(load, y, level) -> float:
     """The load where y(load) first reaches `level` (linear between the two steps), NaN if never."""
     above = np.flatnonzero(np.asarray(y) >= level)
@@ -53,10 +64,7 @@ def observed_visible(load, x, deflection, delta: float, n_modes: int = 4, seeded
     displacement's `modal_amplitudes` plus `seeded` (the seed's amplitude of each mode, as
     `seeds_vector`, in the same units): a geometric seed is part of the shape but not of
     the displacement. It grows exponentially, so the crossing is interpolated in log amplitude."""
-    amps = modal_amplitudes(x, deflection, n_modes)
-    if seeded is not None:
-        amps = amps + np.asarray(seeded, float)[None, :n_modes]
-    amps = np.abs(amps)
+    amps = np.abs(shape_amplitudes(x, deflection, seeded, n_modes))
     best = (0, math.nan)
     tiny = 1e-300
     for k in range(n_modes):

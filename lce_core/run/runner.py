@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 from mpi4py import MPI
 
-from lce_core.cases.visibility import modal_amplitudes, seeds_vector
+from lce_core.cases.visibility import seeds_vector, shape_amplitudes
 from lce_core.run import checkpoint
 from lce_core.run.fields import FieldWriter
 from lce_core.run.history import history_dataset, write_history
@@ -516,8 +516,8 @@ def _visible(solver, case, deflection) -> Outcome | None:
     of `deflection` [m] on the clamped-clamped shapes plus a geometric seed's, as in the
     observed_visible_kV threshold) has reached VISIBLE_STOP δ Ly, δ =
     output.visibility_amplitude (numerics.stop_at = visible)."""
-    amps = modal_amplitudes(solver.setup.midline_x(), np.asarray(deflection)[None, :])[0] / case.Ly
-    amps = np.abs(amps + seeds_vector({"imperfection": case.imperfection}, amps.size))
+    seeded = seeds_vector({"imperfection": case.imperfection}) * case.Ly
+    amps = np.abs(shape_amplitudes(solver.setup.midline_x(), np.asarray(deflection)[None, :], seeded)[0]) / case.Ly
     k = int(np.argmax(amps))
     delta = case.output["visibility_amplitude"]
     if amps[k] < VISIBLE_STOP * delta:
