@@ -24,11 +24,11 @@ sweeps:
       loading.rate: [10.0, 0.01]
       material.rotational_viscosity: [0.0, 1000.0]
       imperfection.0.shape: [mode1, mode2]
-      # 0: the perfect case on the same path, whose forced mid-line amplitudes the
-      # prediction of every seeded run adds to its grown seed (docs/stability.md)
-      imperfection.0.amplitude: [0.0, 0.0001, 0.001, 0.01]
+      # 0: the perfect case on the same path; 1e-5: the linear-response seed, from which
+      # the prediction of every larger seed of its shape is scaled (docs/stability.md)
+      imperfection.0.amplitude: &amplitudes [0.0, 0.00001, 0.0001, 0.001, 0.01]
   seeded_halved:
-    # the middle seed with the nominal steps halved (400 instead of 200 to 9 kV)
+    # every seed with the nominal steps halved (400 instead of 200 to 9 kV)
     case: config/cases/buckling-mode2.yaml
     set:
       <<: *seeded
@@ -37,7 +37,7 @@ sweeps:
       loading.rate: [10.0, 0.01]
       material.rotational_viscosity: [0.0, 1000.0]
       imperfection.0.shape: [mode1, mode2]
-      imperfection.0.amplitude: [0.0, 0.001]
+      imperfection.0.amplitude: *amplitudes
 
   seeded_large:
     # how large a mode-2 seed shows mode 2 first: the perfect case forces 0.08-0.09 Ly of
@@ -49,7 +49,7 @@ sweeps:
       loading.rate: [10.0, 0.01]
       material.rotational_viscosity: [0.0, 1000.0]
       imperfection.0.shape: [mode2]
-      imperfection.0.amplitude: [0.0, 0.02, 0.05]
+      imperfection.0.amplitude: [0.0, 0.00001, 0.02, 0.05]
 
 figures:
   seeded_modes: {kind: seeded_modes, sweeps: [seeded], title: "Fig 16 case: predicted and observed mode from a seed"}
