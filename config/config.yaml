@@ -31,13 +31,14 @@ sweeps:
     set: {geometry.nx: 56, geometry.ny: 4, loading.steps: 120, loading.phi_max: 5400.0}
     grid: {loading.rate: [10.0, 0.01], geometry.electrode_height: [0.3333333333333333, 0.5]}
   seeded_quick:
-    # the visible mode from a seed (config/seeded.yaml, coarse): the perfect case and a
-    # mode-1 seed of 1e-3 Ly at the fast and the slow ramp, each ending once a mode is visible
+    # the visible mode from a seed (config/seeded.yaml, coarse): the perfect case, the 1e-5 Ly
+    # mode-1 seed whose linear response predicts larger ones, and a mode-1 seed of 1e-3 Ly, at
+    # the fast and the slow ramp, each ending once a mode is visible
     case: config/cases/buckling-mode2.yaml
     set: {geometry.nx: 56, geometry.ny: 4, loading.steps: 120, loading.phi_max: 5400.0, numerics.stability: inertia,
           numerics.growth_rates: true, numerics.branch_switching: false, numerics.stop_at: visible,
           imperfection.0.kind: geometric, imperfection.0.shape: mode1}
-    grid: {loading.rate: [10.0, 0.01], imperfection.0.amplitude: [0.0, 0.001]}
+    grid: {loading.rate: [10.0, 0.01], imperfection.0.amplitude: [0.0, 0.00001, 0.001]}
   uniaxial:
     case: config/cases/uniaxial-paper.yaml
     set: {loading.steps: 30, geometry.nx: 10, geometry.ny: 2}
@@ -122,9 +123,12 @@ regression:
     instability: exact                    # buckling, pullin, director-fold or none
     observed_mode: exact                  # the first mode whose mid-line amplitude reaches δ Ly
     observed_visible_kV: {abs: 0.1}       # interpolated between recorded steps
-    predicted_mode: exact                 # the first mode of the perfect run plus the grown seed to reach δ
+    predicted_mode: exact                 # the first mode predicted to reach δ (predicted_from says how)
     predicted_visible_kV: {abs: 0.1}
-    predicted_from: exact                 # seed alone, or perfect run and seed
+    predicted_from: exact                 # seed alone, perfect run and seed, or linear response
+    rate_predicted_mode: exact            # the perfect run's amplitudes plus the seed grown at its rates
+    rate_predicted_visible_kV: {abs: 0.1}
+    response_seed_over_Ly: exact          # the smaller seed whose linear response predicts the run
     onset_kV: {abs: 0.01}                 # from the rate operator's counts, bisected like critical_kV
     onset_mode: exact
     instantaneous_kV: {abs: 0.01}

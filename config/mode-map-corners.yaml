@@ -1,7 +1,8 @@
 # The mode map at its corners, checked against seeded runs (Figs 14, 16): the fast and the
 # slow ramp × the lowest and highest electrode × the shorter and the longer strip, each path
 # run perfect, seeded with 1e-5 Ly in mode-1 and in mode-2 shape (its linear response, from
-# which every larger seed is predicted) and seeded with 1e-2 Ly in each shape (observed).
+# which every seed of lce_core.analysis.seeding.LADDER is predicted) and seeded with 1e-2 Ly
+# in each shape (observed, the check).
 #   snakemake --cores 2 --configfile config/mode-map-corners.yaml
 # 40 runs, about 50 min on two cores (docs/performance.md). config/mode-map.yaml is the
 # whole map (4 rates × 3 heights × 2 ratios × 2 shapes × 3 seeds), hours on two cores.

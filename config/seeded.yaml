@@ -5,8 +5,10 @@
 # paper's equations) and with γ1 = 1000 Pa·s. Each run resolves the growth of its fastest
 # mode (numerics.growth_step_fraction, default 0.2) and ends once a mode is visible
 # (it stops at twice δ = output.visibility_amplitude = 0.1 Ly), so thresholds.csv holds
-# the predicted (the perfect run's forced amplitudes plus the seed grown at the run's
-# growth rates) and the observed mode and voltage of every run. Branch switching is off: the seed, not the bisected eigenvector, starts the buckle.
+# the observed mode and voltage of every run and its predicted ones: from the path's linear
+# response to a 1e-5 Ly seed of the same shape (predicted_*), and from the perfect run's
+# forced amplitudes plus the seed grown at its growth rates (rate_predicted_*). Branch
+# switching is off: the seed, not the bisected eigenvector, starts the buckle.
 results: results/seeded
 ranks: 1
 voltage_points: 201
@@ -55,3 +57,4 @@ figures:
   seeded_modes: {kind: seeded_modes, sweeps: [seeded], title: "Fig 16 case: predicted and observed mode from a seed"}
   seeded_visible: {kind: visible_voltage, sweeps: [seeded], title: "Fig 16 case: visible voltage against the seed"}
   seeded_amplitudes: {kind: mode_amplitudes, sweeps: [seeded_large], title: "Fig 16 case: mode amplitudes, perfect and with large mode-2 seeds"}
+  seeded_response: {kind: seed_response, sweeps: [seeded], title: "Fig 16 case: mode-1 response per unit seed against the seed grown at the rates"}

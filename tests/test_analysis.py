@@ -301,3 +301,79 @@ def test_the_seeded_figures_show_each_cell_s_observed_and_predicted_mode(tmp_pat
     kinds.seeded_mode_map(seeded_map, tmp_path / "map")
     kinds.mode_map(seeded_map.isel(shape=0, amplitude=0), tmp_path / "visible_map", which="observed")
     assert all((tmp_path / f"{n}.png").stat().st_size > 10_000 for n in ("map", "visible_map"))
+
+
+def test_the_seed_response_figure_draws_the_response_per_unit_seed_and_the_grown_seed(tmp_path, monkeypatch):
+    """seed_response: for runs whose mode-1 amplitude is a_perfect + ε R(V), every seed's curve
+    is |R| (the same curve for each ε: linear), and the dashed line exp ∫ s dt from the perfect
+    run's rates."""
+    from lce_core.figures import kinds
+
+    n = 50
+    kv = np.linspace(0.0, 2.0, n)
+    t = kv / 10.0
+    response = 1.0 + kv**3
+    base = -0.01 * kv**2
+    eps = [0.0, 1e-4, 1e-2]
+    amps = np.zeros((3, n, 4))
+    for i, e in enumerate(eps):
+        amps[i, :, 0] = base + e * response
+    rates = np.where(kv[:, None] > 1.0, 5.0, np.nan) * np.ones((n, 2))
+    modes = np.where(np.isfinite(rates), [1, 2], -2)
+    ds = xr.Dataset(
+        {
+            "raw_phi": (("run", "step"), np.tile(kv * 1e3, (3, 1))),
+            "raw_time": (("run", "step"), np.tile(t, (3, 1))),
+            "raw_mode_amplitudes": (("run", "step", "shape_mode"), amps),
+            "raw_growth_rates": (("run", "step", "growth_mode"), np.tile(rates, (3, 1, 1))),
+            "raw_growth_modes": (("run", "step", "growth_mode"), np.tile(modes, (3, 1, 1))),
+            "run_shape": (("run",), np.array(["mode1"] * 3)),
+            "run_amplitude": (("run",), np.array(eps)),
+        },
+        coords={"run": ["p", "s1", "s2"]},
+    )
+    drawn, write = [], kinds.write_figure
+    monkeypatch.setattr(kinds, "write_figure", lambda fig, *a, **k: drawn.append(fig) or write(fig, *a, **k))
+    kinds.seed_response(ds, tmp_path / "response")
+    lines = drawn[-1].axes[0].lines
+    assert len(lines) == 3
+    for line in lines[:2]:
+        np.testing.assert_allclose(line.get_ydata(), response, rtol=1e-9)
+    grown = lines[2].get_ydata()
+    assert grown[0] == 1.0 and grown[-1] == pytest.approx(np.exp(5.0 * (t[-1] - t[kv > 1.0][0])), rel=0.02)
+    assert (tmp_path / "response.png").stat().st_size > 10_000
+
+
+def test_the_seeded_mode_map_shows_the_response_ladder_and_the_seeds_that_were_run(tmp_path, monkeypatch):
+    """With a response ladder the map's rows are the ladder's seeds: the predicted panels read
+    the ladder, the observed panels hold the runs of a seed that was run and say "not run" of
+    the others."""
+    from lce_core.figures import kinds
+
+    grid = {"rate": [10.0, 0.01], "electrode_height": [1 / 3, 2 / 3], "aspect_ratio": [10.0, 14.0],
+            "shape": ["mode1", "mode2"], "amplitude": [0.0, 1e-5, 1e-2]}  # fmt: skip
+    dims = tuple(grid)
+    shape = tuple(len(v) for v in grid.values())
+    ladder = {"seed_shape": ["mode1", "mode2"], "seed_amplitude": [1e-3, 1e-2]}
+    ldims = ("rate", "electrode_height", "aspect_ratio", *ladder)
+    lshape = (2, 2, 2, 2, 2)
+    predicted = np.ones(lshape)
+    predicted[..., 1, 1] = 2  # mode-2 seeds of 1e-2 predicted to show mode 2
+    ds = xr.Dataset(
+        {
+            "observed_mode": (dims, np.full(shape, 2.0)),
+            "observed_visible_kV": (dims, np.full(shape, 2.2)),
+            "response_predicted_mode": (ldims, predicted),
+            "response_predicted_visible_kV": (ldims, np.full(lshape, 2.25)),
+        },
+        coords={**grid, **ladder},
+    )
+    drawn, write = [], kinds.write_figure
+    monkeypatch.setattr(kinds, "write_figure", lambda fig, *a, **k: drawn.append(fig) or write(fig, *a, **k))
+    kinds.seeded_mode_map(ds, tmp_path / "map")
+    titles = [ax.get_title() for ax in drawn[-1].axes if ax.get_title()]
+    assert len(titles) == 4 * 4  # 4 seeds × (observed, predicted) × 2 ratios
+    assert sum("(not run)" in t for t in titles) == 2 * 2  # the 1e-3 seeds, each ratio
+    texts = [t.get_text() for ax in drawn[-1].axes for t in ax.texts]
+    assert texts.count("m2\n2.250") == 2 * 4 and texts.count("m2\n2.200") == 2 * 2 * 4
+    assert (tmp_path / "map.png").stat().st_size > 10_000

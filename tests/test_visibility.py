@@ -6,9 +6,11 @@ import math
 import numpy as np
 import pytest
 
+from lce_core.analysis.seeding import predict_seeded_runs
 from lce_core.cases.thresholds import clamped_modes
 from lce_core.cases.visibility import (
     amplification,
+    linear_response_visible,
     modal_amplitudes,
     observed_visible,
     predicted_visible,
@@ -178,14 +180,12 @@ def test_a_seed_superposed_on_the_perfect_path_arrives_when_the_sum_reaches_delt
 
 
 def test_a_sweep_predicts_each_seeded_run_from_its_perfect_sibling_on_the_same_path():
-    """`aggregate._superpose_seeds`: a seeded run's prediction comes from the perfect run whose
+    """`seeding.predict_seeded_runs`: a seeded run's prediction comes from the perfect run whose
     overrides equal its own but for the imperfection (not from one on another ramp), and the
     perfect run itself gets none."""
     import json
 
     import xarray as xr
-
-    from lce_core.analysis.aggregate import _superpose_seeds
 
     x = np.linspace(0.0, 2.0, 101)
     phi = clamped_modes(x, 2.0, 4)
@@ -221,7 +221,7 @@ def test_a_sweep_predicts_each_seeded_run_from_its_perfect_sibling_on_the_same_p
     forcing = {1.0: -8e-3, 2.0: 0.0}  # only the first ramp forces mode 1
     hist = [history(forcing[r["overrides"]["loading.rate"]], r["overrides"]["imperfection.0.amplitude"]) for r in runs]
     rows = [{} for _ in runs]
-    _superpose_seeds(rows, runs, hist)
+    predict_seeded_runs(rows, runs, hist)
     assert rows[0] == {} and rows[2] == {}  # the perfect runs: nothing seeded
     for i, rate in ((1, 1.0), (3, 2.0)):
         deflection = (forcing[rate] * t**2)[:, None] * phi[0]
@@ -230,3 +230,160 @@ def test_a_sweep_predicts_each_seeded_run_from_its_perfect_sibling_on_the_same_p
         assert rows[i]["predicted_from"] == "perfect run and seed"
         assert (rows[i]["predicted_mode"], rows[i]["predicted_visible_kV"]) == (want[0], pytest.approx(want[1]))
     assert rows[1]["predicted_visible_kV"] != pytest.approx(rows[3]["predicted_visible_kV"])  # each its own sibling
+
+
+def _creeping_column(eps, t, forcing=(-2e-4, 0.0), coupling=0.3):
+    """Shape amplitudes W (time, 2) of a crooked strip on a ramp: each mode obeys Hoff's
+    Ẇ_k = s_k(t) W_k + g_k(t) ε_k, the load acting on the crooked shape at every instant
+    (g_k = 4 s_0 − s_k, so the stable mode is amplified quasi-statically and the unstable
+    one keeps being fed); a mode-2 seed also loads mode 1 (`coupling`), and the perfect path
+    carries its own `forcing` (per unit time). Linear in ε: forward Euler on a fine grid."""
+    s0 = 5.0
+    s = np.column_stack([s0 * (t / T0 - 1.0) * 8.0, s0 * (t / T0 - 1.6) * 6.0])  # mode 1 grows from T0
+    eps = np.asarray(eps, float)
+    src = np.asarray(forcing) + np.array([coupling * eps[1], 0.0])
+    w = np.zeros((t.size, 2))
+    w[0] = eps
+    for i in range(t.size - 1):
+        g = 4.0 * s0 - s[i]
+        w[i + 1] = w[i] + (t[i + 1] - t[i]) * (s[i] * w[i] + g * eps + src * 4.0 * s0)
+    return w, s
+
+
+def test_the_linear_response_of_a_small_seed_predicts_a_large_one_where_the_grown_seed_lags():
+    """A seed of 1e-3 predicted from the path's response to 1e-6 (`linear_response_visible`)
+    arrives where the directly computed seeded path does; the seed grown at the rates alone
+    (ε e^{∫s}, `superposed_visible`) misses the load's continued action on the crooked shape
+    and arrives late. A mode-2 seed shows mode 1 first through the coupling, which only the
+    response carries."""
+    x = np.linspace(0.0, 2.0, 101)
+    phi = clamped_modes(x, 2.0, 4)[:2]
+    phi /= np.abs(phi).max(axis=1, keepdims=True)
+    t = np.linspace(0.0, 1.5, 6001)
+    load = RAMP * t
+    delta = 1e-2
+
+    def run(eps):  # the recorded displacement is the shape less the seed
+        w, s = _creeping_column(eps, t)
+        return {
+            "time": t,
+            "load": load,
+            "x": x,
+            "deflection": (w - np.asarray(eps)) @ phi,
+            "seeded": np.asarray(eps),
+        }, s
+
+    perfect, s = run([0.0, 0.0])
+    perfect["rates"] = np.where(s > 0, s, np.nan)
+    perfect["modes"] = np.where(s > 0, [1, 2], -2)
+    for shape, eps in ((1, [1e-3, 0.0]), (2, [0.0, 3e-3])):
+        ref_eps = [1e-6 if k == shape - 1 else 0.0 for k in range(2)]
+        reference, _ = run(ref_eps)
+        reference["eps"] = 1e-6
+        seeded, _ = run(eps)
+        truth = observed_visible(load, x, seeded["deflection"], delta, n_modes=2, seeded=eps)
+        predicted = linear_response_visible(perfect, {shape: reference}, eps + [0, 0], delta, n_modes=2)
+        assert predicted[0] == truth[0] == 1
+        assert predicted[1] == pytest.approx(truth[1], abs=2 * RAMP * (t[1] - t[0]))
+        grown = superposed_visible(perfect, eps + [0, 0], delta, n_modes=2)
+        assert grown[1] > truth[1] + 20 * RAMP * (t[1] - t[0]) or grown[0] != 1
+    # the prediction ends with the shorter run: nothing predicted past a reference that stops early
+    short = dict(reference, load=load[:1000], deflection=reference["deflection"][:1000])
+    assert linear_response_visible(perfect, {2: short}, [0.0, 3e-3, 0, 0], delta, n_modes=2) == (
+        0,
+        pytest.approx(math.nan, nan_ok=True),
+    )
+
+
+def _column_history(amplitude, t, x, delta=1e-2, forcing=(-2e-4, 0.0)):
+    """A run's history (as `load_history` returns it) of the `_creeping_column` seeded with
+    `amplitude` Ly in mode 1 and forced by `forcing` (Ly = 1, load = 1000 t kV)."""
+    import json
+
+    import xarray as xr
+
+    phi = clamped_modes(x, 2.0, 2)
+    phi /= np.abs(phi).max(axis=1, keepdims=True)
+    eps = [amplitude, 0.0]
+    w, s = _creeping_column(eps, t, forcing)
+    entries = [{"kind": "geometric", "shape": "mode1", "k": 1, "amplitude": amplitude}]
+    return xr.Dataset(
+        {
+            "phi": ("time", RAMP * t * 1e3),
+            "midline_deflection": (("time", "x"), (w - np.asarray(eps)) @ phi),
+            "growth_rates": (("time", "growth_mode"), np.where(s > 0, s, np.nan)),
+            "growth_modes": (("time", "growth_mode"), np.where(s > 0, [1, 2], -2)),
+        },
+        coords={"time": t, "x": x},
+        attrs={
+            "parameters_json": json.dumps({"imperfection": entries, "output.visibility_amplitude": delta}),
+            "param_imperfection": json.dumps(entries),
+            "param_geometry_Lx": 2.0,
+            "param_geometry_aspect_ratio": 2.0,  # Ly = 1
+        },
+    )
+
+
+def _column_runs(amplitudes, rates=(1.0,)):
+    return [
+        {"id": f"{rate}-{a}", "params": {"rate": rate, "shape": "mode1", "amplitude": a},
+         "overrides": {"loading.rate": rate, "imperfection.0.shape": "mode1", "imperfection.0.amplitude": a}}
+        for rate in rates for a in amplitudes
+    ]  # fmt: skip
+
+
+def test_a_sweep_predicts_from_the_smallest_sibling_seed_of_the_same_shape():
+    """`seeding.predict_seeded_runs` with seeds 0, 1e-6 and 1e-3 Ly on one path: the 1e-3 run is
+    predicted from the 1e-6 run's linear response (and keeps the grown-seed prediction as
+    rate_predicted_*); the 1e-6 run, with no seed ten times smaller, from the grown seed."""
+    x = np.linspace(0.0, 2.0, 101)
+    t = np.linspace(0.0, 1.5, 3001)
+    delta = 1e-2
+    amplitudes = (0.0, 1e-6, 1e-3)
+    runs = _column_runs(amplitudes)
+    hist = [_column_history(a, t, x, delta) for a in amplitudes]
+    rows = [{} for _ in runs]
+    predict_seeded_runs(rows, runs, hist)
+    assert rows[0] == {}
+    assert rows[1]["predicted_from"] == "perfect run and seed" and "response_seed_over_Ly" not in rows[1]
+    assert rows[2]["predicted_from"] == "linear response"
+    assert rows[2]["response_seed_over_Ly"] == pytest.approx(1e-6)
+    h = hist[2]
+    truth = observed_visible(RAMP * t, x, h["midline_deflection"].values, delta, n_modes=4, seeded=[1e-3, 0, 0, 0])
+    assert rows[2]["predicted_visible_kV"] == pytest.approx(truth[1], abs=2 * RAMP * (t[1] - t[0]))
+    assert rows[2]["rate_predicted_visible_kV"] > rows[2]["predicted_visible_kV"]
+
+
+def test_the_response_ladder_predicts_seeds_that_were_not_run():
+    """`seeding.response_ladder` from a perfect and a 1e-6 run on each of two paths: every seed of
+    the ladder is predicted where that seed, run, becomes visible (the column is linear, so
+    exactly), on its own path; a sweep without a response run gets no ladder."""
+    import xarray as xr
+
+    from lce_core.analysis.seeding import LADDER, response_ladder
+
+    x = np.linspace(0.0, 2.0, 101)
+    t = np.linspace(0.0, 1.5, 3001)
+    forcing = {1.0: (-2e-3, 0.0), 2.0: (1e-3, 5e-4)}  # two paths, told apart by loading.rate
+    delta = 0.2  # above every seed of the ladder
+    runs = _column_runs((0.0, 1e-6), rates=tuple(forcing))
+    hist = [_column_history(r["params"]["amplitude"], t, x, delta, forcing[r["params"]["rate"]]) for r in runs]
+    ds = xr.Dataset()
+    response_ladder(ds, runs, hist, ["rate", "shape", "amplitude"])
+    assert ds["response_predicted_mode"].dims == ("rate", "seed_shape", "seed_amplitude")
+    assert list(ds["seed_shape"].values) == ["mode1"]
+    arrivals = set()
+    for rate in forcing:
+        for eps in LADDER:
+            seeded = _column_history(eps, t, x, delta, forcing[rate])
+            truth = observed_visible(
+                RAMP * t, x, seeded["midline_deflection"].values, delta, n_modes=4, seeded=[eps, 0, 0, 0]
+            )
+            got = ds.sel(rate=rate, seed_shape="mode1", seed_amplitude=eps)
+            assert int(got["response_predicted_mode"]) == truth[0]
+            assert float(got["response_predicted_visible_kV"]) == pytest.approx(truth[1], abs=2 * RAMP * (t[1] - t[0]))
+            arrivals.add(round(truth[1], 1))
+    assert len(arrivals) == 2 * len(LADDER)  # each path and seed its own
+    bare = xr.Dataset()
+    response_ladder(bare, runs[::2], hist[::2], ["rate", "shape", "amplitude"])
+    assert "response_predicted_mode" not in bare

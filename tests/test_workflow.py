@@ -118,7 +118,7 @@ def _bad(path, value):
             ["figures", "fig5_uniaxial", "kind"],
             "bars",
             "config: figures.fig5_uniaxial.kind must be one of voltage_response, stress_stretch, mode_map, "
-            "eigenvalue_paths, growth_rates, seeded_modes, visible_voltage, seeded_mode_map, mode_amplitudes, visible_mode_map (what is drawn), got 'bars'",
+            "eigenvalue_paths, growth_rates, seeded_modes, visible_voltage, seeded_mode_map, mode_amplitudes, visible_mode_map, seed_response (what is drawn), got 'bars'",
         ),
         (
             ["figures", "fig13_buckling", "responses", 1],
@@ -196,7 +196,7 @@ def test_the_default_config_alone_plans_the_default_sweep():
     cfg = _default()
     jobs = _jobs(r.stdout)
     # θ0 = 5° of one Fréedericksz sweep is r = 1.5 and rate 1 of the others: computed once
-    assert _runs(cfg) == 27 and jobs["simulate"] == 25
+    assert _runs(cfg) == 29 and jobs["simulate"] == 27
     assert jobs["aggregate"] == len(cfg["sweeps"])
 
 

@@ -11,8 +11,9 @@ import pandas as pd
 import xarray as xr
 
 from lce_core.analysis import columns
+from lce_core.analysis.seeding import predict_seeded_runs, response_ladder
 from lce_core.cases import case_type
-from lce_core.cases.visibility import seeds_vector, shape_amplitudes, superposed_visible
+from lce_core.cases.visibility import seeds_vector, shape_amplitudes
 from lce_core.params import declaration, units_of
 from lce_core.study.sweeps import axis_name
 
@@ -116,7 +117,7 @@ def aggregate(sweep: str, runs: list[dict], paths: list, n_points: int = 121):
         row.update(r["params"])
         row.update(run_thresholds(h))
         rows.append(row)
-    _superpose_seeds(rows, runs, hist)
+    predict_seeded_runs(rows, runs, hist)
     table = pd.DataFrame(rows)
     _thresholds_as_data(ds, table, runs, axes, axis_values, load)
     # per-step spectra of the stability analysis, padded to the longest run and the most columns
@@ -137,6 +138,7 @@ def aggregate(sweep: str, runs: list[dict], paths: list, n_points: int = 121):
         attrs["long_name"] = "raw history: " + attrs.get("long_name", "")
         ds[f"raw_{name}"] = (("run", "step", dim), raw, attrs)
     _mode_amplitudes_as_data(ds, hist, nmax)
+    response_ladder(ds, runs, hist, axes)
     ds.attrs = {
         "sweep": sweep,
         "title": f"sweep {sweep}",
@@ -175,41 +177,6 @@ def _mode_amplitudes_as_data(ds, hist, nmax: int, n_modes: int = 4):
     ds["run_visibility_amplitude"] = (
         ("run",), deltas, {"units": "1 (Ly)", "long_name": "visibility amplitude δ of each run (output.visibility_amplitude)"}
     )  # fmt: skip
-
-
-def _superpose_seeds(rows, runs, hist):
-    """The predicted visibility of every seeded run whose sweep has the perfect case on the same
-    path (every override equal but the imperfection's) with growth rates: the perfect run's
-    forced mid-line amplitudes plus the seed grown at its rates
-    (`lce_core.cases.visibility.superposed_visible`), in place of the seed alone. The
-    prediction needs nothing of the seeded run but its seed."""
-
-    def path(run):
-        return {k: v for k, v in run["overrides"].items() if not k.startswith("imperfection.")}
-
-    def is_perfect(h):  # no imperfection entry perturbs anything (an amplitude of 0 is none)
-        return not any(float(e.get("amplitude", 0)) > 0 for e in json.loads(h.attrs.get("param_imperfection", "[]")))
-
-    perfect = [
-        (r, h) for r, h in zip(runs, hist) if "midline_deflection" in h and h.sizes.get("time", 0) > 1 and is_perfect(h)
-    ]
-    for row, r, h in zip(rows, runs, hist):
-        if "midline_deflection" not in h or h.sizes.get("time", 0) < 2:
-            continue
-        parameters = json.loads(h.attrs["parameters_json"])
-        eps = seeds_vector(parameters)
-        ref = next((hp for rp, hp in perfect if path(rp) == path(r)), None)
-        if not eps.any() or ref is None or "growth_rates" not in ref:
-            continue
-        Ly = h.attrs["param_geometry_Lx"] / h.attrs["param_geometry_aspect_ratio"]
-        delta = float(parameters.get("output.visibility_amplitude", 0.1))
-        forced = {
-            "time": ref["time"].values, "load": ref["phi"].values / 1e3, "x": ref["x"].values,
-            "deflection": ref["midline_deflection"].values, "rates": ref["growth_rates"].values,
-            "modes": ref["growth_modes"].values,
-        }  # fmt: skip
-        mode, v = superposed_visible(forced, eps * Ly, delta * Ly)
-        row.update(predicted_mode=mode, predicted_visible_kV=v, predicted_from="perfect run and seed")
 
 
 def _axis_attrs(runs, axis) -> dict:

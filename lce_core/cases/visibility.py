@@ -126,6 +126,46 @@ def superposed_visible(perfect: dict, eps, delta: float, n_modes: int = 4) -> tu
     return best
 
 
+def linear_response_visible(perfect: dict, responses: dict, eps, delta: float, n_modes: int = 4) -> tuple[int, float]:
+    """(mode, load) of the first mode predicted to reach `delta` once the perfect case is seeded
+    with `eps`, from the path's linear response to each seeded shape:
+    P_k(V) = a_k(V) + Σ_j (ε_j / ε_ref,j) (b_k^(j)(V) − a_k(V)).
+
+    a_k is the perfect run's shape amplitude of mode k, b_k^(j) that of a run on the same path
+    seeded with a small ε_ref,j in shape j alone (the seed itself included in both), so
+    (b^(j) − a)/ε_ref,j is the derivative of the path with respect to that seed. Unlike
+    ε_k exp ∫ s_k dt (`superposed_visible`) it holds what a geometric seed does besides
+    starting the growth: the load keeps acting on the crooked shape, before the onset
+    (quasi-static amplification) and after it, and a seed in one beam shape loads the
+    others. `perfect` holds load, x and deflection; `responses` {shape j: dict with eps (in
+    the deflection's units), load, x, deflection, seeded (the `seeds_vector` in those units)};
+    `eps` the seeds of modes 1 … in the deflection's units. The prediction ends with the
+    shorter of the runs: (0, NaN) if no mode gets there before.
+    """
+    load = np.asarray(perfect["load"], float)
+    base = shape_amplitudes(perfect["x"], perfect["deflection"], None, n_modes)
+    total = base.copy()
+    end = load[-1]
+    eps = np.asarray(eps, float)
+    for j, eps_j in enumerate(eps, start=1):
+        if not eps_j:
+            continue
+        ref = responses[j]
+        ref_load = np.asarray(ref["load"], float)
+        b = shape_amplitudes(ref["x"], ref["deflection"], ref["seeded"], n_modes)
+        b_on_load = np.column_stack([np.interp(load, ref_load, b[:, k]) for k in range(n_modes)])
+        total += (eps_j / float(ref["eps"])) * (b_on_load - base)
+        end = min(end, ref_load[-1])
+    keep = load <= end
+    best = (0, math.nan)
+    for k in range(n_modes):
+        amp = np.abs(total[keep, k])
+        v = _crossing(load[keep], np.log(np.maximum(amp, 1e-300)), math.log(delta))
+        if math.isfinite(v) and not v >= best[1]:
+            best = (k + 1, v)
+    return best
+
+
 def seeds(parameters: dict) -> dict:
     """{mode n: ε_n} of a run's geometric mode-shape imperfections (fractions of Ly; entries
     of one shape add)."""

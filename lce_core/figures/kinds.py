@@ -243,31 +243,52 @@ def seeded_modes(ds: xr.Dataset, out, title=""):
 def seeded_mode_map(ds: xr.Dataset, out, title=""):
     """Mode selection from a seed (Figs 14, 16): ramp rate × electrode height per panel; a row per
     seed (shape, amplitude ε), a pair of columns per Lx/Ly: the observed mode (mid-line amplitude
-    first reaching δ) and the predicted one (first to reach ∫ s_k dt = ln(δ/ε)), each cell labelled
-    with its visible voltage [kV]."""
+    first reaching δ) and the predicted one, each cell labelled with its visible voltage [kV].
+    With a response ladder in the dataset (`lce_core.analysis.seeding.response_ladder`) the rows
+    are the ladder's seeds, predicted from the linear response whether run or not, and the
+    observed panels of seeds that were not run stay empty; else the rows are the seeded runs and
+    the prediction is each run's predicted_mode."""
     sns.set_theme(style="white", context="paper")
     ratios = ds["aspect_ratio"].values if "aspect_ratio" in ds.dims else [None]
-    seeds = [(sh, a) for sh in ds["shape"].values for a in ds["amplitude"].values]
+    ladder = "response_predicted_mode" in ds
+    run_amps = [a for a in ds["amplitude"].values if a > 0] if "amplitude" in ds.dims else []
+    if ladder:
+        seeds = [(sh, a) for sh in ds["seed_shape"].values for a in ds["seed_amplitude"].values]
+    else:
+        seeds = [(sh, a) for sh in ds["shape"].values for a in run_amps]
     rates, heights = ds["rate"].values, ds["electrode_height"].values
     fig, axes = new_figure(
         len(seeds), 2 * len(ratios), figsize=(2.6 * 2 * len(ratios) + 1.4, 2.0 * len(seeds) + 0.4), squeeze=False,
         layout="constrained",
     )  # fmt: skip
+    blank = np.full((len(heights), len(rates)), np.nan)
+
+    def cells(var, sel, ratio):
+        if var not in ds:
+            return blank
+        sub = ds[var].sel(sel)
+        if ratio is not None:
+            sub = sub.sel(aspect_ratio=ratio)
+        return sub.transpose("electrode_height", "rate").values.astype(float)
+
     mesh = None
     for row, (shape, amp) in enumerate(seeds):
+        was_run = any(np.isclose(amp, a) for a in run_amps)
+        run_sel = {"shape": shape, "amplitude": amp} if was_run else None
         for c, ratio in enumerate(ratios):
-            sub = ds.sel(shape=shape, amplitude=amp)
-            if ratio is not None:
-                sub = sub.sel(aspect_ratio=ratio)
-            for k, which in enumerate(("observed", "predicted")):
+            panels = {
+                "observed": [
+                    cells(v, run_sel, ratio) if run_sel else blank for v in ("observed_mode", "observed_visible_kV")
+                ],
+                "predicted": [
+                    cells(v, {"seed_shape": shape, "seed_amplitude": amp}, ratio)
+                    for v in ("response_predicted_mode", "response_predicted_visible_kV")
+                ]
+                if ladder
+                else [cells(v, run_sel, ratio) for v in ("predicted_mode", "predicted_visible_kV")],
+            }
+            for k, (which, (mode, kv)) in enumerate(panels.items()):
                 ax = axes[row, 2 * c + k]
-
-                def grid(v, sub=sub):
-                    if v not in sub:
-                        return np.full((len(heights), len(rates)), np.nan)
-                    return sub[v].transpose("electrode_height", "rate").values.astype(float)
-
-                mode, kv = grid(f"{which}_mode"), grid(f"{which}_visible_kV")
                 mesh = _mode_cells(ax, mode)
                 for i in range(len(heights)):
                     for j in range(len(rates)):
@@ -276,7 +297,8 @@ def seeded_mode_map(ds: xr.Dataset, out, title=""):
                 ax.set_xticks(np.arange(len(rates)) + 0.5, [f"{r:g}" for r in rates], fontsize=6)
                 ax.set_yticks(np.arange(len(heights)) + 0.5, [f"{h:.2f}" for h in heights], fontsize=6)
                 ratio_text = rf"$L_x/L_y$ {ratio:g}, " if ratio is not None else ""
-                ax.set_title(f"{which}: {ratio_text}{shape}, ε {amp:g}", fontsize=7)
+                state = "" if which == "predicted" or run_sel else " (not run)"
+                ax.set_title(f"{which}{state}: {ratio_text}{shape}, ε {amp:g}", fontsize=7)
                 if row == len(seeds) - 1:
                     ax.set_xlabel("ramp rate [1/s]", fontsize=7)
                 if c == 0 and k == 0:
@@ -377,6 +399,67 @@ def visible_voltage(ds: xr.Dataset, out, title=""):
         ax.set_title(f"rate {rate:g} 1/s" if rate is not None else "", fontsize=9)
     axes[0, 0].set_ylabel("visible voltage [kV]")
     axes[0, -1].legend(fontsize=6)
+    return write_figure(fig, out, formats=FORMATS, title=title, title_size=10)
+
+
+def seed_response(ds: xr.Dataset, out, title="", mode: int = 1):
+    """The path's response to a seed, per unit seed, against the seed grown at the rates: a panel
+    per ramp rate (columns) and γ1 (rows); in each, for every seed ε of the mode-`mode` shape,
+    R(V) = (a(V) − a_perfect(V))/ε of that mode's mid-line amplitude (solid; 1 at V = 0), and
+    exp ∫ s dt from the perfect run's growth rates (dashed). Where the curves for different ε
+    coincide the response is linear in the seed; where R exceeds exp ∫ s dt the load acts on
+    the crooked shape besides growing it (docs/stability.md, "Which mode becomes visible")."""
+    from lce_core.cases.visibility import amplification
+
+    sns.set_theme(style="whitegrid", context="paper")
+    rates, gammas, _ = _seed_cells(ds)
+    fig, axes = new_figure(
+        len(gammas), len(rates), figsize=(3.6 * len(rates), 3.0 * len(gammas)), squeeze=False, layout="constrained"
+    )
+    shape = f"mode{mode}"
+
+    def runs_of(rate, gamma):
+        keep = np.asarray(ds["run_shape"].values == shape) if "run_shape" in ds else np.ones(ds.sizes["run"], bool)
+        for axis, value in (("rate", rate), ("rotational_viscosity", gamma)):
+            if value is not None:
+                keep &= np.isclose(ds[f"run_{axis}"].values.astype(float), value)
+        return np.flatnonzero(keep)
+
+    for row, gamma in enumerate(gammas):
+        for col, rate in enumerate(rates):
+            ax = axes[row, col]
+            idx = runs_of(rate, gamma)
+            eps = ds["run_amplitude"].values[idx].astype(float)
+            perfect = idx[eps == 0]
+            if perfect.size == 0:
+                continue
+            p = int(perfect[0])
+            ok = np.isfinite(ds["raw_phi"].values[p])
+            kv0 = ds["raw_phi"].values[p][ok] / 1e3
+            a0 = ds["raw_mode_amplitudes"].values[p][ok, mode - 1]
+            for n, (i, e) in enumerate(sorted(zip(idx[eps > 0], eps[eps > 0]), key=lambda c: c[1])):
+                good = np.isfinite(ds["raw_phi"].values[i])
+                kv = ds["raw_phi"].values[i][good] / 1e3
+                a = ds["raw_mode_amplitudes"].values[i][good, mode - 1]
+                upto = kv <= kv0[-1]
+                response = (a[upto] - np.interp(kv[upto], kv0, a0)) / e
+                ax.plot(kv[upto], np.abs(response), color=f"C{n}", lw=1.0, label=f"ε {e:g}")
+            if "raw_growth_rates" in ds:
+                t = ds["raw_time"].values[p][ok]
+                grown = np.exp(
+                    amplification(t, ds["raw_growth_rates"].values[p][ok], ds["raw_growth_modes"].values[p][ok], mode)
+                )
+                ax.plot(kv0, grown, color="k", ls="--", lw=1.0, label=r"$\exp\int s\,dt$")
+            ax.set_yscale("log")
+            ax.set_xlabel(r"$\phi$ [kV]")
+            head = [
+                f"rate {rate:g} 1/s" if rate is not None else "",
+                rf"$\gamma_1$ = {gamma:g} Pa s" if gamma is not None else "",
+            ]
+            ax.set_title(", ".join(h for h in head if h), fontsize=9)
+            ax.legend(fontsize=6)
+    for ax in axes[:, 0]:
+        ax.set_ylabel(f"mode-{mode} response per unit seed")
     return write_figure(fig, out, formats=FORMATS, title=title, title_size=10)
 
 
@@ -549,10 +632,13 @@ def paper_figure(spec: dict, datasets, out, log=None) -> list[Path]:
         paths = mode_amplitudes(data, out, title=title)
     elif kind == "seeded_mode_map":
         paths = seeded_mode_map(first, out, title=title)
+    elif kind == "seed_response":
+        paths = seed_response(first, out, title=title)
     else:
         raise ValueError(
             f"figure kind {kind!r} is not one of voltage_response, mode_map, eigenvalue_paths, growth_rates, "
-            "stress_stretch, seeded_modes, visible_voltage, seeded_mode_map, mode_amplitudes, visible_mode_map"
+            "stress_stretch, seeded_modes, visible_voltage, seeded_mode_map, mode_amplitudes, visible_mode_map, "
+            "seed_response"
         )
     if log:
         Path(log).write_text(f"{kind} from {', '.join(data)} → {', '.join(map(str, paths))}\n")

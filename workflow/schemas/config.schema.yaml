@@ -63,7 +63,7 @@ properties:
       properties:
         kind:
           type: string
-          enum: [voltage_response, stress_stretch, mode_map, eigenvalue_paths, growth_rates, seeded_modes, visible_voltage, seeded_mode_map, mode_amplitudes, visible_mode_map]
+          enum: [voltage_response, stress_stretch, mode_map, eigenvalue_paths, growth_rates, seeded_modes, visible_voltage, seeded_mode_map, mode_amplitudes, visible_mode_map, seed_response]
           description: what is drawn
         sweeps:
           type: array
