@@ -14,6 +14,15 @@ ranks: 1
 voltage_points: 201
 
 sweeps:
+  critical_map:
+    # the critical point and mode of the step tangent (docs/stability.md) over the same
+    # paths, perfect; a run ends there (24 runs, about 12 min on two cores)
+    case: config/cases/buckling-mode2.yaml
+    set: {numerics.stop_at: critical}
+    grid:
+      loading.rate: [10.0, 1.0, 0.1, 0.01]
+      geometry.electrode_height: [0.3333333333333333, 0.5, 0.6666666666666666]
+      geometry.aspect_ratio: [10.0, 14.0]
   seeded_map:
     case: config/cases/buckling-mode2.yaml
     set:
@@ -30,4 +39,5 @@ sweeps:
       imperfection.0.amplitude: [0.0, 0.00001, 0.01]
 
 figures:
+  critical_map: {kind: mode_map, sweeps: [critical_map], title: "Critical mode from the tangent"}
   seeded_mode_map: {kind: seeded_mode_map, sweeps: [seeded_map], title: "Visible mode from a seed: observed and predicted from the linear response"}

@@ -9,8 +9,8 @@ sweeps:
   # the inertia count alone (critical points, their modes and branch switching are
   # the same as with `eigen`, which also records the lowest eigenpairs of every
   # step and, from them, the stability margin of a run without a crossing):
-  # fig16_rate keeps `eigen` for its eigenvalue paths, mode_map for the margins
-  # it shows where no eigenvalue crosses zero.
+  # fig16_rate keeps `eigen` for its eigenvalue paths. The maps over electrode
+  # height × Lx/Ly × ramp rate have a target of their own: config/mode-map.yaml.
   fig7_theta0:
     case: config/cases/freedericksz-published.yaml
     grid: {material.theta0: [5.0, 30.0, 45.0, 60.0]}
@@ -50,13 +50,6 @@ sweeps:
     case: config/cases/buckling-mode2.yaml
     set: {numerics.growth_rates: true, numerics.growth_step_fraction: 0.0}
     grid: {loading.rate: [10.0, 1.0, 0.1, 0.01]}
-  mode_map:
-    # electrode placement and mode selection: ramp rate × y_e × Lx/Ly (140 × 10 mesh).
-    # The map needs only each run's critical point and mode, so a run ends there.
-    case: config/cases/buckling-mode2.yaml
-    set: {numerics.stop_at: critical}
-    grid: {loading.rate: [10.0, 1.0, 0.1, 0.01], geometry.electrode_height: [0.3333333333333333, 0.5, 0.6666666666666666],
-           geometry.aspect_ratio: [10.0, 14.0]}
   fig5_uniaxial:
     case: config/cases/uniaxial-paper.yaml
     grid: {material.theta0: [0.0, 30.0, 45.0, 60.0], loading.strain_rate: [0.1, 0.01, 0.001]}
@@ -72,7 +65,6 @@ figures:
   fig16_buckling_rate: {kind: voltage_response, sweeps: [fig16_rate], title: "Fig 16"}
   fig16_eigenvalues: {kind: eigenvalue_paths, sweeps: [fig16_rate], title: "Fig 16 case: lowest eigenvalues"}
   fig16_growth: {kind: growth_rates, sweeps: [fig16_rate], title: "Fig 16 case: growth rates of the fastest modes"}
-  mode_map: {kind: mode_map, sweeps: [mode_map], title: "Critical mode from the tangent"}
 
 snapshots:
   fig6_snapshots: {sweep: fig7_theta0, run: theta0~5, loads: [0.0, 3.5, 4.5, 5.5, 7.0, 8.2], title: "Fig 6"}

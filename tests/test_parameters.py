@@ -109,9 +109,9 @@ def test_every_numeric_field_has_a_range_that_is_enforced_at_its_bounds(key, spe
 # the runs of every workflow config with sweeps (config/convergence.yaml has none of its own)
 CONFIGURED = {
     "config.yaml": 29,
-    "paper.yaml": 79,
+    "paper.yaml": 55,
     "seeded.yaml": 96,
-    "mode-map.yaml": 144,
+    "mode-map.yaml": 168,
     "mode-map-coarse.yaml": 24,
     "mode-map-corners.yaml": 48,
 }

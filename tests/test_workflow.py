@@ -205,13 +205,13 @@ def test_a_config_file_on_the_command_line_is_the_whole_study():
     r = _snake("-n", "-F", "--configfile", "config/paper.yaml")
     assert r.returncode == 0, r.stderr[-2000:]
     jobs = _jobs(r.stdout)
-    assert _runs(paper) == 79
+    assert _runs(paper) == 55
     # six runs are shared by two sweeps; of the 16 convergence levels, 4 are runs of the
     # sweeps (the shipped buckling-mode2 level is not fig16_rate's rate 10 run, which
     # computes growth rates); the 8 runs of the comparison are new
     levels = sum(len(s["levels"]) for s in paper["convergence"].values())
     compared = sum(len(c["runs"]) for c in paper["comparisons"].values())
-    assert levels == 16 and compared == 8 and jobs["simulate"] == 73 + 12 + 8
+    assert levels == 16 and compared == 8 and jobs["simulate"] == 49 + 12 + 8
     assert jobs["aggregate"] == len(paper["sweeps"]) + levels + compared
     assert jobs["convergence"] == len(paper["convergence"])
     assert jobs["comparison"] == len(paper["comparisons"])
@@ -345,7 +345,7 @@ def test_the_slurm_profile_runs_each_simulation_on_the_configured_ranks_with_sru
     # the job's message names resources.tasks, its shell command resources.mpi and resources.tasks
     messages = re.findall(r"^Job \d+: simulate \S+ on (\d+) rank\(s\)$", r.stdout, re.M)
     launches = re.findall(r"^Shell command: OMP_NUM_THREADS=1 (.*?) \S+ -m lce_core\.cli run ", r.stdout, re.M)
-    n = 73 + 12 + 8  # the sweeps' simulations, the convergence levels no sweep has, the comparison
+    n = 49 + 12 + 8  # the sweeps' simulations, the convergence levels no sweep has, the comparison
     assert jobs["simulate"] == n and len(messages) == len(launches) == n
     assert set(messages) == {str(expected)}
     assert set(launches) == {"env -u PMI_FD" if expected == 1 else f"srun --mpi=pmi2 -n {expected}"}
