@@ -41,6 +41,20 @@ sweeps:
       imperfection.0.shape: [mode1, mode2]
       imperfection.0.amplitude: *amplitudes
 
+  seeded_quartered:
+    # the slow ramp once more with 800 nominal steps: there the path converges at first
+    # order in the step (docs/stability.md), so 200 → 400 moves a visible voltage by ~1 %
+    # and 400 → 800 by half of that
+    case: config/cases/buckling-mode2.yaml
+    set:
+      <<: *seeded
+      loading.steps: 800
+    grid:
+      loading.rate: [0.01]
+      material.rotational_viscosity: [0.0, 1000.0]
+      imperfection.0.shape: [mode1, mode2]
+      imperfection.0.amplitude: *amplitudes
+
   seeded_large:
     # how large a mode-2 seed shows mode 2 first: the perfect case forces 0.08-0.09 Ly of
     # mode 2 at 10 1/s by 2.2-2.5 kV, short of δ = 0.1 Ly

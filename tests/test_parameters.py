@@ -110,7 +110,7 @@ def test_every_numeric_field_has_a_range_that_is_enforced_at_its_bounds(key, spe
 CONFIGURED = {
     "config.yaml": 29,
     "paper.yaml": 55,
-    "seeded.yaml": 96,
+    "seeded.yaml": 116,
     "mode-map.yaml": 168,
     "mode-map-coarse.yaml": 24,
     "mode-map-corners.yaml": 48,
