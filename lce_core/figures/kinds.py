@@ -198,7 +198,8 @@ def seeded_modes(ds: xr.Dataset, out, title=""):
     """Which mode a seeded run shows (config/seeded.yaml): a panel per ramp rate (columns) and
     γ1 (rows); in each, a cell per seed shape × amplitude ε, coloured by the observed mode
     (mid-line amplitude first reaching δ) and labelled "observed / predicted" with both
-    visible voltages [kV] (predicted from the growth rates: ∫ s_k dt = ln(δ/ε))."""
+    visible voltages [kV] (each run's predicted_mode and predicted_visible_kV: predicted_from
+    says from what)."""
     sns.set_theme(style="white", context="paper")
     rates, gammas, pick = _seed_cells(ds)
     shapes, amps = ds["shape"].values, ds["amplitude"].values
@@ -367,9 +368,10 @@ def _kv(v) -> str:
 
 def visible_voltage(ds: xr.Dataset, out, title=""):
     """Visible voltage [kV] against the seed amplitude ε (log axis), a panel per ramp rate: observed
-    (markers, solid) and predicted (dashed) for each seed shape and γ1. On a ramp V = V̇ t with a
-    steady growth rate s_k the visible voltage falls like V̇ ln(1/ε)/s_k: a straight line whose
-    slope checks the growth rate."""
+    (markers, solid) and predicted (dashed) for each seed shape and γ1. Were a seed only the start
+    of a growth at a steady rate s_k, the visible voltage would fall like V̇ ln(1/ε)/s_k, a straight
+    line; the load's action on the crooked shape (docs/stability.md) bends it, and a seed against
+    the perfect run's own amplitude delays the mode."""
     sns.set_theme(style="whitegrid", context="paper")
     rates, gammas, pick = _seed_cells(ds)
     shapes, amps = ds["shape"].values, ds["amplitude"].values
