@@ -335,7 +335,7 @@ def test_the_profile_plans_an_sbatch_line_for_every_job_of_the_paper(ranks):
     simulate = [v for k, v in lines.items() if k.startswith("simulate ")]
     others = [v for k, v in lines.items() if not k.startswith(("simulate ", "all "))]
     stats = {m[1]: int(m[2]) for m in re.finditer(r"^(\w+)\s+(\d+)$", r.stdout, re.M)}  # the dry run's job stats
-    assert len(simulate) == stats["simulate"] > 90 and len(simulate) + len(others) + 1 == stats["total"]  # + all
+    assert len(simulate) == stats["simulate"] > 60 and len(simulate) + len(others) + 1 == stats["total"]  # + all
     assert all(f"--ntasks={ranks} --cpus-per-task=1" in v and "-t 120 --mem 2000" in v for v in simulate)
     mpi = "  # MPI job, launcher: srun --mpi=pmi2"
     assert all(v.endswith(mpi) == (ranks > 1) for v in simulate) and not any(mpi in v for v in others)

@@ -40,7 +40,7 @@ class SeedPaths:
 
     @staticmethod
     def path(run) -> dict:
-        return {k: v for k, v in run["overrides"].items() if not k.startswith("imperfection.")}
+        return {k: v for k, v in run.get("overrides", {}).items() if not k.startswith("imperfection.")}
 
     @staticmethod
     def _n_perturbing(h) -> int:  # imperfection entries that perturb anything (an amplitude of 0 is none)
@@ -123,10 +123,11 @@ def response_ladder(ds, runs, hist, axes):
     seed_amplitude) in `ds`: each path's linear response scaled to every seed of `LADDER` in
     each shape it has a response for, whether or not that seed was run. Nothing where the
     sweep holds no perfect run with a response."""
+    if not runs:
+        return
     paths = SeedPaths(runs, hist)
-    path_axes = [
-        a for a in axes if not any(axis_name(k) == a for k in runs[0]["overrides"] if k.startswith("imperfection."))
-    ]
+    seed_keys = [k for k in runs[0].get("overrides", {}) if k.startswith("imperfection.")]
+    path_axes = [a for a in axes if not any(axis_name(k) == a for k in seed_keys)]
     values = {a: sorted({r["params"][a] for r in runs}) for a in path_axes}
     n_shapes = 4
     mode = np.full([len(values[a]) for a in path_axes] + [n_shapes, len(LADDER)], np.nan)
