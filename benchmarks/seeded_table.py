@@ -73,6 +73,9 @@ def main(argv=None) -> int:
     ap.add_argument("--sweep", default="seeded")
     ap.add_argument("--halved", default=None)
     args = ap.parse_args(argv)
+    for sweep in filter(None, (args.sweep, args.halved)):
+        if not (args.results / "thresholds" / f"{sweep}.csv").is_file():
+            ap.error(f"no table {args.results}/thresholds/{sweep}.csv: run the sweep {sweep} first")
     text, worst = table(args.results, args.sweep, args.halved)
     print(text)
     print(
