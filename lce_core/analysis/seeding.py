@@ -134,7 +134,7 @@ def response_ladder(ds, runs, hist, axes):
     kv = np.full_like(mode, np.nan)
     found = np.zeros(n_shapes, bool)
     done = set()
-    for run, h in zip(runs, hist):
+    for run in runs:
         key = json.dumps(SeedPaths.path(run), sort_keys=True)
         ref = paths.perfect(run)
         if key in done or ref is None:
